@@ -273,9 +273,12 @@ def write_plots(results, campaign, outdir, example_seed=0):
     faults = [f.name for f in campaign.faults]
     colors = {"uio": "C0", "ekf": "C1", "ukf": "C2", "none": "C7"}
     paths = []
+    # the box plots compare estimators; a campaign of the plant alone ("none") has no
+    # fault estimate and no detection to draw, only the trajectories
     for metric, label, scale, name in (
             ("fault_rmse", "fault-estimate RMSE [mm]", 1.0, "fault_rmse.png"),
-            ("detection_delay", "detection delay [ms]", 1e3, "detection_delay.png")):
+            ("detection_delay", "detection delay [ms]", 1e3, "detection_delay.png"))[
+                :2 if ests else 0]:
         nbox = len(faults) * (len(ests) + 1)
         fig, axes = plt.subplots(len(campaign.configs), 1, squeeze=False,
                                  figsize=(min(13.0, 3.0 + 0.4 * nbox),

@@ -383,6 +383,17 @@ def test_cli_benchmark_smoke(tmp_path):
     assert bad.returncode == 2 and "estimators must be among" in bad.stderr
 
 
+def test_plots_of_a_plant_only_campaign(tmp_path):
+    # `sftc benchmark --estimators none` crashed in the box plots (nothing to compare):
+    # only the trajectories are drawn
+    from sftc.benchmark import write_plots
+
+    c = tiny(estimators=("none",), faults=("bias",), seeds=1)
+    paths = write_plots(cp.run_campaign(c, progress=False), c, str(tmp_path))
+    assert [os.path.basename(p) for p in paths] == ["trajectories.png"]
+    assert (tmp_path / "trajectories.png").stat().st_size > 0
+
+
 def test_make_fault_defaults_are_what_the_campaign_randomises():
     t = np.arange(1001) * 1e-3
     c = tiny(t_final=1.0)
