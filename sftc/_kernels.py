@@ -63,7 +63,10 @@ def get(name):
 _DIM_LINES = {
     "closed_loop_linear": {"n": "    n = A.shape[0]\n", "p": "    p = C.shape[0]\n",
                            "q": "    q = Fs.shape[1]\n", "nb": "    nb = SA.shape[0]\n",
-                           "qo": "    qo = Fo.shape[1]\n"},
+                           "qo": "    qo = Fo.shape[1]\n",
+                           "rec": "    r_pos, r_meas, r_comp, r_fb, r_xh, r_sh, r_res, r_al, "
+                                  "r_u, r_x = (\n        rec[0], rec[1], rec[2], rec[3], "
+                                  "rec[4], rec[5], rec[6], rec[7], rec[8], rec[9])\n"},
 }
 
 
@@ -78,7 +81,8 @@ def cache_dir():
 def specialized(name, parallel=False, **dims):
     """Kernel ``name`` compiled for fixed dimensions (loops with constant trip counts,
     which the compiler unrolls: about 3x faster than the generic kernel on the paper's
-    sizes). The source is generated into :func:`cache_dir` so that numba's on-disk cache
+    sizes) and, for ``rec=`` (a tuple of flags), a fixed set of recorded outputs (no
+    branch per output and step). The source is generated into :func:`cache_dir` so that numba's on-disk cache
     works; falls back to the generic kernel when that directory is not writable."""
     key = (name, parallel) + tuple(sorted(dims.items()))
     if key in _COMPILED:
@@ -95,9 +99,16 @@ def specialized(name, parallel=False, **dims):
         if dim in dims:
             if line not in src:
                 raise RuntimeError(f"kernel {name}: dimension line for {dim!r} not found")
-            src = src.replace(line, f"    {dim} = {int(dims[dim])}\n")
+            value = dims[dim]
+            # a tuple of flags (which outputs are recorded) replaces the line's unpacking
+            const = (line.split("=")[0] + "= " + repr(tuple(bool(v) for v in value)) + "\n"
+                     if isinstance(value, tuple) else f"    {dim} = {int(value)}\n")
+            src = src.replace(line, const)
+    # error_model="numpy": a division by zero gives inf, as in numpy, instead of a
+    # branch per division that raises (the loop divides by dt > 0 at every step)
     header = ("import numpy as np\nimport numba\nfrom numba import prange\n\n\n"
-              f"@numba.njit(cache=True, fastmath=False, parallel={parallel})\n")
+              f"@numba.njit(cache=True, fastmath=False, error_model='numpy', "
+              f"parallel={parallel})\n")
     text = header + src
     digest = hashlib.sha1((text + numba.__version__).encode()).hexdigest()[:16]
     fname = f"sftc_{name}_{digest}"
@@ -157,7 +168,7 @@ def _uio_record(SA, L1, Cb, SB, L, Yeff, U, z0, Z):
 
 def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp, Ki, Kd, dt,
                         has_limits, lo, hi, R, S, Dist, V, X0, Z0, mask, fb, u_op, pidx, rec,
-                        pos, meas, comp, fbk, xh, sh, res, alarm, ctrl, states):
+                        pos, meas, comp, fbk, xh, sh, res, alarm, ctrl, states, t, chk):
     """Linear plant + linear UIO + compensation (56) + PID, runs in parallel.
 
     Same arithmetic as the numpy loop of :func:`sftc.simulate.simulate_closed_loop`
@@ -167,6 +178,13 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
     (broadcast to every run); ``V`` with a time axis of length 1 means no noise.
     ``rec`` flags which outputs are recorded, in the order of the output arrays; an
     output that is not recorded may be a dummy array.
+
+    The input checks that cost a pass over every sample are made here, beside the
+    arithmetic (the loop is latency-bound on x -> y -> u -> x, so they are nearly
+    free), and decided by the caller afterwards: run ``i`` writes to ``chk[i]`` the
+    smallest and largest step of ``t`` and, in columns 2-6, a sum that is NaN exactly
+    when a value of ``t``, ``R``, ``S``, ``Dist`` or ``V`` it read is not finite
+    (``v * 0`` is 0 for finite ``v``, NaN for inf and NaN).
     """
     N = X0.shape[0]
     T = R.shape[1]
@@ -194,6 +212,20 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                 zeros += 1
         if ones != 1 or zeros != n - 1:
             csel[r] = -1
+    # the same for the residual's rows (Cres = [C, 0] for the fault residual): fewer
+    # dependent operations on that path (y -> xhat -> r -> alarm -> u)
+    rsel = np.full(p, -1)
+    for r in range(p):
+        ones = 0
+        zeros = 0
+        for a in range(nb):
+            if Cres[r, a] == 1.0:
+                ones += 1
+                rsel[r] = a
+            elif Cres[r, a] == 0.0:
+                zeros += 1
+        if ones != 1 or zeros != nb - 1:
+            rsel[r] = -1
     for i in prange(N):
         iR = i * int(R.shape[0] > 1)  # 0 when broadcast over runs
         iS = i * int(S.shape[0] > 1)
@@ -214,9 +246,24 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
             z[a] = Z0[i, a]
         I = 0.0
         e_prev = 0.0
+        t_lo = np.inf
+        t_hi = -np.inf
+        bad_t = t[0] * 0.0
+        bad_r = 0.0
+        bad_s = 0.0
+        bad_d = 0.0
+        bad_v = 0.0
         yfb = 0.0  # y[fb] and yc[fb] as scalars: the feedback path, which is the
         ycfb = 0.0  # loop's critical path, makes no round trip through memory
         for k in range(T):
+            # 0. the checks of the inputs (see the docstring)
+            if k + 1 < T:
+                step = t[k + 1] - t[k]
+                bad_t += step * 0.0
+                t_lo = step if step < t_lo else t_lo
+                t_hi = step if step > t_hi else t_hi
+            bad_r += R[iR, k] * 0.0
+            bad_d += Dist[iD, k] * 0.0
             # 1. measurement (C x + Fs s) + v, the numpy loop's order
             for r in range(p):
                 j0 = csel[r]
@@ -228,8 +275,10 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                         acc += C[r, a] * x[a]
                 for j in range(q):
                     acc += Fs[r, j] * S[iS, j, k]
+                    bad_s += S[iS, j, k] * 0.0
                 if noise:
                     acc += V[iV, r, k]
+                    bad_v += V[iV, r, k] * 0.0
                 y[r] = acc
                 if r == fb:
                     yfb = acc
@@ -242,9 +291,13 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
             # 3. residual and alarm
             rmax = 0.0
             for r in range(p):
-                acc = y[r]
-                for a in range(nb):
-                    acc -= Cres[r, a] * xhat[a]
+                j0 = rsel[r]
+                if j0 >= 0:
+                    acc = y[r] - xhat[j0]
+                else:
+                    acc = y[r]
+                    for a in range(nb):
+                        acc -= Cres[r, a] * xhat[a]
                 r_k[r] = acc
                 if abs(acc) > rmax:
                     rmax = abs(acc)
@@ -332,6 +385,13 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                 ctrl[i, k] = u
             z, zn = zn, z  # swap the buffers instead of copying
             x, xn = xn, x
+        chk[i, 0] = t_lo
+        chk[i, 1] = t_hi
+        chk[i, 2] = bad_t
+        chk[i, 3] = bad_r
+        chk[i, 4] = bad_s
+        chk[i, 5] = bad_d
+        chk[i, 6] = bad_v
 
 
 def step_pack(H, SA, L1, Cb, SB, L, D):

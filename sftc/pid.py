@@ -42,9 +42,10 @@ _DERIVATIVE = ("error", "measurement")
 
 
 def _real(name, value, *, positive=False):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number; found {type(value).__name__}")
-    value = float(value)
+    if type(value) is not float:  # the common case first (the simulator builds a PID per call)
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise TypeError(f"{name} must be a real number; found {type(value).__name__}")
+        value = float(value)
     if not math.isfinite(value):
         raise ValueError(f"{name} must be finite; found {value}")
     if positive and value <= 0:
@@ -180,7 +181,8 @@ class PID:
             )
         self.derivative = derivative
         if n_runs is not None:
-            if isinstance(n_runs, bool) or not isinstance(n_runs, numbers.Integral):
+            if type(n_runs) is not int and (isinstance(n_runs, bool) or
+                                            not isinstance(n_runs, numbers.Integral)):
                 raise TypeError(
                     f"n_runs must be a positive int or None; found {type(n_runs).__name__}"
                 )

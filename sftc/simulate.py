@@ -510,8 +510,9 @@ def as_plant(plant, Dd=None):
     return plant
 
 
-def _batch(name, value, N, T, inner=None):
-    """Broadcast ``value`` to shape (N, T) or (N, inner, T)."""
+def _batch(name, value, N, T, inner=None, finite=True):
+    """Broadcast ``value`` to shape (N, T) or (N, inner, T); ``finite=False`` leaves the
+    finiteness check to the compiled loop (:func:`_check_deferred`)."""
     arr = np.asarray(value, dtype=float)
     want = (N, T) if inner is None else (N, inner, T)
     try:
@@ -528,9 +529,37 @@ def _batch(name, value, N, T, inner=None):
     except ValueError:
         raise ValueError(f"{name} must broadcast to shape {want} ([run, (channel,) time]); "
                          f"found shape {arr.shape}") from None
-    if not np.isfinite(arr).all():  # arr, not its broadcast: each value once
+    if finite and not np.isfinite(arr).all():  # arr, not its broadcast: each value once
         raise ValueError(f"{name} must be finite; found non-finite values")
     return out
+
+
+_DEFERRED = ("reference", "fault", "disturbance", "noise")  # columns 3-6 of chk
+
+
+def _check_deferred(t, chk=None, arrays=None):
+    """The checks :func:`_check_timing` and :func:`_batch` left to the compiled loop,
+    with their messages and in their order: from the kernel's ``chk`` (one row per run:
+    smallest and largest step of ``t``, then sums that are NaN exactly when ``t``, the
+    reference, the fault, the disturbance or the noise has a non-finite value; see
+    ``sftc._kernels``), or, when the loop did not run compiled, from ``arrays`` (the
+    four inputs, or None where absent) directly."""
+    if chk is not None:
+        # every run reads the same t, so row 0 has its steps; a column sum is NaN exactly
+        # when an entry is (the entries are 0 or NaN)
+        row = (chk[0] if chk.shape[0] == 1 else
+               np.concatenate([chk[0, :3], chk[:, 3:].sum(axis=0)])).tolist()
+        if t.size > 1:
+            _check_steps(t, row[0], row[1], row[2] == row[2])
+        bad = [v != v for v in row[3:]]
+    else:
+        if t.size > 1:
+            step = np.subtract(t[1:], t[:-1])
+            _check_steps(t, float(step.min()), float(step.max()), math.isfinite(t[0]))
+        bad = [a is not None and not np.isfinite(a).all() for a in arrays]
+    for name, b in zip(_DEFERRED, bad):
+        if b:
+            raise ValueError(f"{name} must be finite; found non-finite values")
 
 
 @dataclass
@@ -749,7 +778,12 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     True
     """
     plant = as_plant(plant, Dd)
-    timepts, dt = _check_timing(timepts, plant, observer, pid)
+    # where the compiled loop may run, the checks that cost a pass over every sample
+    # (spacing of timepts, finite inputs) are made inside it (_check_deferred)
+    deferred = (backend != "numpy" and sensor_fault is None and type(plant) is LinearPlant
+                and observer is not None and type(observer) is _uio_class()
+                and _kernels.numba_available())
+    timepts, dt = _check_timing(timepts, plant, observer, pid, deferred)
     T = timepts.shape[0]
     p = int(plant.noutputs)
     if sensor_fault is not None:
@@ -795,18 +829,22 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     except ValueError:
         raise ValueError(f"sftc must have one entry per run ({N}); found "
                          f"{sftc_mask.shape[0]}") from None
-    R = _batch("reference", reference, N, T)
-    S = np.zeros((N, q, T)) if fault is None else _batch("fault", fault, N, T, inner=q)
+    fin = not deferred
+    R = _batch("reference", reference, N, T, finite=fin)
+    S = np.zeros((N, q, T)) if fault is None else _batch("fault", fault, N, T, inner=q,
+                                                          finite=fin)
     if nd == 1:
         Dist = np.zeros((N, T)) if disturbance is None else \
-            _batch("disturbance", disturbance, N, T)
+            _batch("disturbance", disturbance, N, T, finite=fin)
     else:
         Dist = np.zeros((N, nd, T)) if disturbance is None else \
-            _batch("disturbance", disturbance, N, T, inner=nd)
+            _batch("disturbance", disturbance, N, T, inner=nd, finite=fin)
     # no noise: the numpy loop adds a zero row (the compiled one skips it), no (N, p, T)
-    V = np.zeros((1, p, 1)) if noise is None else _batch("noise", noise, N, T, inner=p)
+    V = np.zeros((1, p, 1)) if noise is None else _batch("noise", noise, N, T, inner=p,
+                                                         finite=fin)
     k_noise = (lambda k: 0) if noise is None else (lambda k: k)
-    if isinstance(feedback, bool) or not isinstance(feedback, numbers.Integral) \
+    if (type(feedback) is not int and (isinstance(feedback, bool) or
+                                       not isinstance(feedback, numbers.Integral))) \
             or not 0 <= feedback < p:
         raise ValueError(f"feedback must be a measurement index in [0, {p}); "
                          f"found {feedback!r}")
@@ -869,6 +907,10 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     fast = backend != "numpy" and sensor_fault is None and _fast_supported(plant, observer,
                                                                            ctrl)
     compiled = fast and _kernels.numba_available()
+    if deferred and not compiled:
+        _check_deferred(timepts, arrays=(R, None if fault is None else S,
+                                         None if disturbance is None else Dist,
+                                         None if noise is None else V))
     if observer is not None:
         Fo, nm, qo, m_obs, D_ext = _check_observer(observer, plant, X, p, m_plant)
         if threshold is None:
@@ -919,7 +961,7 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     out = {}
     for name, shape in shapes.items():
         if name not in keep and compiled:  # a dummy: the kernel does not write it
-            out[name] = np.empty((1,) * len(shape), bool if name == "alarm" else float)
+            out[name] = _dummy(len(shape), name == "alarm")
         elif name == "alarm":
             out[name] = np.zeros(shape, bool)
         elif name in ("xhat", "shat", "residual") and not compiled:
@@ -932,8 +974,10 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
                          "anti_windup='clamp' and no sensor_fault hook")
     if compiled:
         Dist_k = Dist if nd == 1 else np.zeros((1, T))
-        _run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist_k, V, X, Z,
-                      sftc_mask, feedback, Fs, u_op, out, keep, noise is None)
+        chk = _run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist_k, V, X,
+                            Z, sftc_mask, feedback, Fs, u_op, out, keep, noise is None,
+                            timepts)
+        _check_deferred(timepts, chk)
         return _signals(timepts, R, S, out, keep)
     if backend == "numba":
         _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
@@ -980,24 +1024,39 @@ def _runs(value, inner):
     return 1
 
 
-def _check_timing(timepts, plant, observer, pid):
-    """Uniform ``timepts`` whose spacing equals every component's dt; returns (t, dt)."""
+def _check_steps(t, lo, hi, finite):
+    """The spacing check of ``timepts`` from its smallest and largest step ``lo``, ``hi``
+    (``finite``: t[0] and every step are finite, hence all of t)."""
+    dt = float(t[1] - t[0])
+    if not (finite and math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError("timepts must be finite; found non-finite values")
+    if dt <= 0 or hi - dt > 1e-6 * dt or dt - lo > 1e-6 * dt:
+        raise ValueError("timepts must be uniformly spaced and increasing; found steps "
+                         f"from {lo!r} to {hi!r}")
+
+
+def _check_timing(timepts, plant, observer, pid, deferred=False):
+    """Uniform ``timepts`` whose spacing equals every component's dt; returns (t, dt).
+
+    ``deferred``: the pass over every step is left to the compiled loop, which reports
+    the smallest and largest step (:func:`_check_deferred`); only the first step is
+    checked here."""
     t = np.asarray(timepts, dtype=float)
     if t.ndim != 1 or t.size == 0:
         raise ValueError(f"timepts must be a non-empty 1-D array; found shape {t.shape}")
     dt = None
     if t.size > 1:
-        # two reductions instead of an elementwise comparison (the simulator's own cost
-        # is per sample; this check must not cost as much): every step within 1e-6 dt of
-        # the first, and all of t finite exactly when t[0] and every step are
-        step = np.subtract(t[1:], t[:-1])
-        dt = float(step[0])
-        lo, hi = float(np.minimum.reduce(step)), float(np.maximum.reduce(step))
-        if not (math.isfinite(t[0]) and math.isfinite(lo) and math.isfinite(hi)):
-            raise ValueError("timepts must be finite; found non-finite values")
-        if dt <= 0 or hi - dt > 1e-6 * dt or dt - lo > 1e-6 * dt:
-            raise ValueError("timepts must be uniformly spaced and increasing; found steps "
-                             f"from {lo!r} to {hi!r}")
+        dt = float(t[1] - t[0])
+        if deferred:
+            lo = hi = dt
+        else:
+            # two reductions instead of an elementwise comparison (the simulator's own
+            # cost is per sample; this check must not cost as much): every step within
+            # 1e-6 dt of the first, and all of t finite exactly when t[0] and every
+            # step are
+            step = np.subtract(t[1:], t[:-1])
+            lo, hi = float(np.minimum.reduce(step)), float(np.maximum.reduce(step))
+        _check_steps(t, lo, hi, math.isfinite(t[0]))
     elif not math.isfinite(t[0]):
         raise ValueError("timepts must be finite; found non-finite values")
     source = "timepts"
@@ -1098,6 +1157,18 @@ def _signals(timepts, R, S, out, keep):
                              **{k: (v if k in keep else None) for k, v in out.items()})
 
 
+_DUMMIES = {}
+
+
+def _dummy(ndim, boolean):
+    """A shared 1 x ... x 1 array in place of an output the compiled loop does not record
+    (it is never written: the recorded outputs are constants of the compiled kernel)."""
+    key = (ndim, boolean)
+    if key not in _DUMMIES:
+        _DUMMIES[key] = np.empty((1,) * ndim, bool if boolean else float)
+    return _DUMMIES[key]
+
+
 def _lead(arr):
     """Drop a broadcast (zero-stride) run axis to length 1, without copying the rest."""
     if arr.shape[0] > 1 and arr.strides[0] == 0:
@@ -1125,20 +1196,24 @@ def _uio_class():
 
 
 def _run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z, mask,
-                  feedback, Fs, u_op, out, keep, no_noise):
-    # threads pay off only with several runs per thread
+                  feedback, Fs, u_op, out, keep, no_noise, t):
+    """Run the compiled loop; returns its input checks (``chk`` of the kernel)."""
+    rec = tuple(name in keep for name in RECORDABLE)
     _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
+    # threads pay off only with several runs per thread
     kernel = _kernels.specialized(
         "closed_loop_linear", parallel=len(X) >= 8, n=plant.nstates, p=plant.noutputs,
-        q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults)
+        q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults, rec=rec)
     nb, nm = observer.nstates, observer.nplant
     C = np.asarray(observer.plant_C, float)
     # the residual's prediction matrix on [xhat; shat]: C_bar = [C, Fs] for (55), [C, 0]
     # for the fault residual (SensorFaultCompensator.residual)
-    Cres = np.hstack([C, Fo if residual == "paper" else np.zeros((C.shape[0], nb - nm))])
+    Cres = np.concatenate([C, Fo if residual == "paper" else np.zeros((C.shape[0], nb - nm))],
+                          axis=1)
     lo, hi = ctrl.output_limits if ctrl.output_limits is not None else (0.0, 0.0)
     c = np.ascontiguousarray
     W = plant._W if plant.ndisturbances else np.zeros((plant.nstates, 1))
+    chk = np.empty((len(X), 7))
     kernel(c(plant.A), c(plant.B), c(plant.C), c(W), c(Fs), c(observer.SA),
            c(observer.L1), c(observer.descriptor.C), c(observer.H), c(observer.L),
            c(observer.SB), c(Fo), c(Cres),
@@ -1147,7 +1222,8 @@ def _run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z,
            _lead(R), _lead(S), _lead(Dist),
            V if no_noise else _lead(V),
            c(X), c(Z), c(mask), int(feedback), float(u_op), int(plant.position_index),
-           np.array([name in keep for name in RECORDABLE]),
+           np.array(rec),
            out["position"], out["measured"], out["compensated"], out["feedback"],
            out["xhat"], out["shat"], out["residual"], out["alarm"], out["control"],
-           out["states"])
+           out["states"], t, chk)
+    return chk

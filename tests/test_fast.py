@@ -189,3 +189,53 @@ def test_feedback_from_the_second_sensor_fast_equals_reference():
     ref = simulate_closed_loop(plant, obs, PAPER_GAINS, backend="numpy", **kw)
     assert ref.alarm[1].any()  # the fault on sensor 1 (the fed-back one) is compensated
     _assert_same(ref, simulate_closed_loop(plant, obs, PAPER_GAINS, backend="numba", **kw))
+
+
+@pytest.mark.parametrize("N", [3, 9])  # 9 >= 8: the parallel kernel, one check row per run
+def test_input_checks_inside_the_compiled_loop(N):
+    """The compiled loop checks the spacing of timepts and the finiteness of every input
+    as it runs (one pass less); it must refuse exactly what the numpy loop refuses, with
+    the same message, whichever run and sample holds the bad value."""
+    pytest.importorskip("numba")
+    from conftest import PAPER_A, PAPER_B, PAPER_C, PAPER_DD, TWO_SENSOR_FS
+
+    sys = ct.ss(PAPER_A, PAPER_B, np.vstack([PAPER_C, PAPER_C]), 0, dt=1e-3)
+    obs = sftc.design_uio(sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD, region=sftc.Disk(0.5, 0.45))
+    plant = LinearPlant(sys, Dd=PAPER_DD)
+    T = 50
+    t = np.arange(T) * 1e-3
+
+    def kw():
+        return dict(timepts=t.copy(), reference=np.ones((N, T)), fault=np.zeros((N, T)),
+                    disturbance=np.zeros((N, T)), noise=np.zeros((N, 2, T)),
+                    Fs=TWO_SENSOR_FS, threshold=0.05)
+
+    def bad(name, value, where):
+        a = kw()
+        a[name][where] = value
+        return a
+
+    cases = [
+        (bad("timepts", 0.0305, 30), "timepts must be uniformly spaced"),
+        (bad("timepts", np.nan, T - 1), "timepts must be finite"),
+        (bad("timepts", np.inf, 17), "timepts must be finite"),
+        (bad("reference", np.inf, (N - 1, T - 1)), "reference must be finite"),
+        (bad("fault", np.nan, (N - 1, 20)), "fault must be finite"),
+        (bad("disturbance", -np.inf, (1, 0)), "disturbance must be finite"),
+        (bad("noise", np.nan, (N - 1, 1, 33)), "noise must be finite"),
+    ]
+    for args, msg in cases:
+        for backend in ("auto", "numpy"):
+            with pytest.raises(ValueError, match=msg):
+                simulate_closed_loop(plant, obs, PAPER_GAINS, backend=backend, **args)
+    # two bad inputs: the first in the numpy loop's order is named
+    a = bad("noise", np.nan, (0, 0, 5))
+    a["reference"][0, 7] = np.nan
+    with pytest.raises(ValueError, match="reference must be finite"):
+        simulate_closed_loop(plant, obs, PAPER_GAINS, **a)
+    # a finite, very large fault through Fs is not refused (1e308 * 0 = 0)
+    a = kw()
+    a["fault"][:, 10] = 1e308
+    sig = simulate_closed_loop(plant, obs, PAPER_GAINS, record=("position",),
+                               **dict(a, Fs=np.zeros((2, 1))))
+    assert np.isfinite(sig.position).all()
