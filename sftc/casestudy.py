@@ -117,6 +117,7 @@ class MMPPlant:
         self.params = params or mmp.MMPParameters()
         self.substeps = substeps or mmp.DEFAULT_SUBSTEPS
         self.retries = 0
+        self._checked = None  # (params, substeps) whose options have been checked
         self.nstates = 4
         self.noutputs = int(nsensors)
         self.K_u = K_V * self.params.A_h / (1e3 * self.params.D_p)
@@ -158,10 +159,17 @@ class MMPPlant:
         >>> x1.shape, bool(np.allclose(x1[:, 0], x0[:, 0], atol=1e-6))
         ((1, 4), True)
         """
-        y, retries = self._mmp.mmp_step(x, self.K_u * u, DISTURBANCE_FORCE * d, self.params,
-                                        1e-3, self.substeps, self._mmp.DEFAULT_METHOD,
-                                        return_retries=True)
-        self.retries += int(np.sum(retries))
+        mmp = self._mmp
+        if self._checked is None or self._checked[0] is not self.params \
+                or self._checked[1] != self.substeps:
+            # the options mmp_step checks, once per (params, substeps) in use
+            mmp._parameters._check_params(self.params)
+            mmp._stepping._check_step_options(1e-3, self.substeps, mmp.DEFAULT_METHOD)
+            self._checked = (self.params, self.substeps)
+        y, retries = mmp._stepping._step_batch(
+            x, self.K_u * u, DISTURBANCE_FORCE * d, self.params, 1e-3, self.substeps,
+            mmp.DEFAULT_METHOD, mmp.DEFAULT_MAX_HALVINGS)
+        self.retries += int(retries.sum())
         return y
 
     def output(self, x):
@@ -174,7 +182,7 @@ class MMPPlant:
         >>> plant.output(x0).round(3)
         array([[1.5, 1.5]])
         """
-        return np.repeat(x[:, :1] * 1e3, self.noutputs, axis=1)
+        return (x[:, :1] * 1e3).repeat(self.noutputs, axis=1)
 
     def position(self, x):
         """True piston position in mm, shape (N,).

@@ -38,6 +38,8 @@ __all__ = ["PID", "pid_sequence", "PAPER_GAINS"]
 PAPER_GAINS = dict(Kp=1.536, Ki=1.32, Kd=0.0015)
 
 _ANTI_WINDUP = ("clamp", "backcalc", None)
+_F64 = np.dtype(float)
+_SUM = np.add.reduce
 _DERIVATIVE = ("error", "measurement")
 
 
@@ -248,6 +250,13 @@ class PID:
         return None if self._u is None else self._out(self._u)
 
     def _signal(self, name, value):
+        # the per-step path of a batch loop: a float64 array of one value per run whose
+        # sum is finite (so every entry is: a NaN or an infinity makes the sum NaN or
+        # infinite), returned as a copy as below; anything else takes the checks
+        n = self.n_runs
+        if (n is not None and type(value) is np.ndarray and value.dtype == _F64
+                and value.shape == (n,) and math.isfinite(_SUM(value))):
+            return value.copy()
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
@@ -389,9 +398,13 @@ class PID:
         if self._e_prev is None:  # e_{-1} = e_0, y_{-1} = y_0: no derivative kick
             self._e_prev, self._y_prev = e, y
         u, i_new = self._law(e, y, self._I, self._e_prev, self._y_prev)
-        self._I = np.asarray(i_new, dtype=float).reshape(self._shape)
+        if self.n_runs is not None and type(u) is np.ndarray and type(i_new) is np.ndarray:
+            # a batch: the law returned float arrays of shape (N,) already
+            self._I, self._u = i_new, u
+        else:
+            self._I = np.asarray(i_new, dtype=float).reshape(self._shape)
+            self._u = np.asarray(u, dtype=float).reshape(self._shape)
         self._e_prev, self._y_prev = e, y
-        self._u = np.asarray(u, dtype=float).reshape(self._shape)
         self.n_steps += 1
         return self._out(self._u)
 

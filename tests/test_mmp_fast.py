@@ -257,3 +257,35 @@ def test_bad_backend(backend):
         mmp_step(np.zeros(4), 0.0, backend=backend)
     with pytest.raises(ValueError, match="backend must be one of"):
         MMPDiscrete(backend=backend)
+
+
+@pytest.mark.parametrize("numba", [True, False])
+def test_plant_step_equals_mmp_step_and_checks(monkeypatch, numba):
+    # MMPPlant.step skips mmp_step's conversions for float arrays of the right shapes
+    # (the closed loop's): the same numbers, and the same checks of anything else
+    from sftc.casestudy import DISTURBANCE_FORCE, MMPPlant
+
+    if not numba:
+        monkeypatch.setattr(_kernels, "_NUMBA", False)
+    plant = MMPPlant(nsensors=2)
+    rng = np.random.default_rng(3)
+    x = plant.initial_state() + rng.normal(size=(5, 4)) * [1e-4, 1e-3, 1e4, 1e4]
+    u, d = rng.normal(size=5), rng.normal(size=5) * 0.01
+    want = mmp_step(x, plant.K_u * u, DISTURBANCE_FORCE * d, plant.params, 1e-3,
+                    plant.substeps, backend="auto" if numba else "numpy")
+    np.testing.assert_array_equal(plant.step(x, u, d), want)
+    np.testing.assert_array_equal(plant.step(x.tolist(), u, d), want)  # through mmp_step
+    for bad, name in ((x, "d"), (x, "omega")):
+        args = [bad, u, d]
+        args[2 if name == "d" else 1] = np.where(np.arange(5) == 2, np.inf, 0.0)
+        with pytest.raises(ValueError, match=f"{name} must be finite"):
+            plant.step(*args)
+    xb = x.copy()
+    xb[1, 2] = np.nan
+    with pytest.raises(ValueError, match="x must be finite"):
+        plant.step(xb, u, d)
+    with pytest.raises(ValueError, match=r"omega must be a scalar or have shape \(5,\)"):
+        plant.step(x, u[:3], d)
+    plant.substeps = 0  # the options are checked when they change
+    with pytest.raises(ValueError, match="substeps must be a positive integer"):
+        plant.step(x, u, d)

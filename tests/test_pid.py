@@ -236,3 +236,23 @@ def test_pid_sequence_errors():
         pid_sequence(1, 1, 0, 0.1, [0.0, np.nan])
     with pytest.raises(ValueError, match="dt must be positive"):
         pid_sequence(1, 1, 0, -0.1, [0.0])
+
+
+def test_batch_fast_path_checks_and_copies():
+    # float64 arrays of one value per run skip the conversions; they are still checked
+    # (a NaN or an infinity, alone or with its opposite, in any run) and not aliased
+    pid = PID(1.0, 1.0, 1.0, dt=1.0, n_runs=3, derivative="measurement")
+    for bad in ([0.0, np.nan, 0.0], [np.inf, 0.0, -np.inf], [0.0, 0.0, -np.inf]):
+        with pytest.raises(ValueError, match="measurement must be finite"):
+            pid.step(np.zeros(3), np.array(bad))
+    assert pid.n_steps == 0
+    big = np.array([1e308, 1e308, 0.0])  # finite, but its sum overflows: accepted
+    pid.step(np.zeros(3), big)
+    ref = PID(1.0, 1.0, 1.0, dt=1.0, n_runs=3, derivative="measurement")
+    y = np.array([1.0, 2.0, 3.0])
+    ref.step(np.zeros(3), y.copy())
+    pid.reset()
+    pid.step(np.zeros(3), y)
+    y[:] = 100.0  # the caller reuses its buffer: the PID kept its own y_{k-1}
+    np.testing.assert_array_equal(pid.step(np.zeros(3), np.ones(3)),
+                                  ref.step(np.zeros(3), np.ones(3)))

@@ -39,6 +39,9 @@ class _GuardedPlant:
         self._dead = np.zeros(N, bool)
         self._k = 0
         self._deadline = deadline
+        for name in ("output", "position"):  # bound once: the loop calls them every step
+            if hasattr(plant, name):
+                setattr(self, name, getattr(plant, name))
 
     def __getattr__(self, name):
         return getattr(self._plant, name)
@@ -47,17 +50,22 @@ class _GuardedPlant:
         k, self._k = self._k, self._k + 1
         if self._deadline is not None and time.perf_counter() > self._deadline:
             raise RunTimeout(f"time budget exceeded at step {k}")
-        live = np.flatnonzero(~self._dead)
-        out = np.array(x, dtype=float)
-        if live.size == 0:
-            return out
-        try:
-            if live.size == x.shape[0]:
+        if not self.errors:  # every run alive (the usual case): the batch, as it is
+            try:
                 return self._plant.step(x, u, d)
-            out[live] = self._plant.step(x[live], u[live], d[live])
-            return out
-        except Exception:
-            pass
+            except Exception:
+                live = np.arange(x.shape[0])
+        else:
+            live = np.flatnonzero(~self._dead)
+            if live.size == 0:
+                return np.array(x, dtype=float)
+            try:
+                out = np.array(x, dtype=float)
+                out[live] = self._plant.step(x[live], u[live], d[live])
+                return out
+            except Exception:
+                pass
+        out = np.array(x, dtype=float)
         for i in live:
             try:
                 out[i] = self._plant.step(x[i:i + 1], u[i:i + 1], d[i:i + 1])[0]

@@ -249,6 +249,36 @@ def _step_unchecked(x2, w, d, p, Ts, substeps, method, max_halvings=0, retries=N
     return y
 
 
+_F64 = np.dtype(float)
+_SUM = np.add.reduce
+
+
+def _step_batch(x, w, d, p, Ts, substeps, method, max_halvings):
+    """``mmp_step(x, w, d, ..., return_retries=True)`` on a batch, for a caller whose
+    options are checked already (a plant stepping with its own ``params``, ``Ts``,
+    ``substeps``, ...; internal).
+
+    The per-sample path of a closed loop: float arrays x (N, 4), w and d (N,) whose sum
+    is finite (then every entry is: a NaN or an infinity makes the sum NaN or infinite)
+    go to the stepper directly; anything else through :func:`mmp_step` and its checks.
+    The same numbers either way.
+    """
+    n = x.shape[0] if type(x) is np.ndarray and x.ndim == 2 else -1
+    if (n > 0 and x.shape[1] == 4 and x.dtype == _F64
+            and type(w) is np.ndarray and w.dtype == _F64 and w.shape == (n,)
+            and type(d) is np.ndarray and d.dtype == _F64 and d.shape == (n,)
+            and math.isfinite(_SUM(x, None) + _SUM(w) + _SUM(d))):
+        retries = np.zeros(n, np.int64)
+        if _kernels.numba_available():
+            y = _mmp_kernels.step(x, w, d, p._kernel_array, Ts, substeps, method,
+                                  max_halvings, retries)
+        else:
+            y = _step_unchecked(x, w, d, p, Ts, substeps, method, max_halvings, retries)
+        return y, retries
+    return mmp_step(x, w, d, p, Ts, substeps, method, "auto", max_halvings,
+                    return_retries=True)
+
+
 def mmp_step(x, omega, d=0.0, params=None, Ts=1e-3, substeps=DEFAULT_SUBSTEPS,
              method=DEFAULT_METHOD, backend="auto", max_halvings=DEFAULT_MAX_HALVINGS,
              return_retries=False):
