@@ -207,3 +207,16 @@ def test_kalman_option_of_campaigns_files_and_cli():
     assert campaign_from_args(args).kalman == "filterpy"
     with pytest.raises(SystemExit):
         build_parser().parse_args(["benchmark", "--kalman", "numba"])
+
+
+def test_ukf_refuses_a_covariance_that_is_not_positive_definite(kernels):
+    # both paths: the points of the posterior, and those of the prior (Q < 0 here)
+    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1)
+    st = ukf.batch_start(2, np.zeros((2, 4)), None)
+    st.P[1] = -np.eye(4)
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        ukf.batch_advance(st, None, None, np.zeros((2, 1)))
+    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1, Q=-np.eye(4))
+    st = ukf.batch_start(2, np.zeros((2, 4)), None)
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        ukf.batch_advance(st, None, None, np.zeros((2, 1)))

@@ -843,6 +843,9 @@ class FaultUKF(_AugmentedKalman):
         super().__init__(sys, Fs, Dd, **kwargs)
         self._Wm, self._Wc = batched.merwe_weights(self.nstates, self.alpha, self.beta,
                                                    self.kappa)
+        # the sigma points whose plant part differs from the mean's (_sigma_transition)
+        n, nb = self.nplant, self.nstates
+        self._plant_points = np.r_[0:n + 1, nb + 1:nb + n + 1]
 
     def _check_filterpy(self):
         kalman = require("filterpy.kalman", "ekf")
@@ -889,6 +892,11 @@ class FaultUKF(_AugmentedKalman):
         return batched.sigma_points(x, P, self.alpha, self.kappa)
 
     def _batch_update(self, st, rows, y, out):
+        kernel = _batched_kernels.get("ukf_update")
+        if kernel is not None:  # compiled: in place, run by run
+            kernel(st.x, st.P, st.sigmas, self.Cbar, self._Wm, self._Wc, self.R, y,
+                   _index(rows, st.x.shape[0]), out)
+            return
         sig = st.sigmas[rows]
         x, P = batched.ukf_update(st.x[rows], st.P[rows], sig, sig @ self.Cbar.T,
                                   self._Wm, self._Wc, self.R, y)
@@ -896,10 +904,28 @@ class FaultUKF(_AugmentedKalman):
         out[rows] = x
 
     def _batch_predict(self, st, rows, u):
-        x = st.x[rows]
-        M, nb = x.shape
-        sig = batched.sigma_points(x, st.P[rows], self.alpha, self.kappa)
-        K = sig.shape[1]
+        sigmas = _batched_kernels.get("ukf_sigmas")
+        if sigmas is not None:  # compiled: the points, then the prior in place
+            idx = _index(rows, st.x.shape[0])
+            nb = st.x.shape[1]
+            lambda_ = self.alpha ** 2 * (nb + self.kappa) - nb  # as batched.sigma_points
+            c = lambda_ + nb
+            sig = np.empty((idx.size, 2 * nb + 1, nb))
+            if not sigmas(st.x, st.P, idx, c, sig):
+                raise np.linalg.LinAlgError("Matrix is not positive definite")
+            sf = np.ascontiguousarray(self._sigma_transition(sig, u))
+            if not _batched_kernels.get("ukf_prior")(sf, self._Wm, self._Wc, self.Q, c,
+                                                      idx, st.x, st.P, st.sigmas):
+                raise np.linalg.LinAlgError("Matrix is not positive definite")
+            return
+        sig = batched.sigma_points(st.x[rows], st.P[rows], self.alpha, self.kappa)
+        st.x[rows], st.P[rows], st.sigmas[rows] = batched.ukf_predict(
+            self._sigma_transition(sig, u), self._Wm, self._Wc, self.Q, self.alpha,
+            self.kappa)
+
+    def _sigma_transition(self, sig, u):
+        """The transition of the sigma points sig (M, K, n+q) of M runs (internal)."""
+        M, K, nb = sig.shape
         if self.model is None:
             sf = self.batch_transition(sig.reshape(M * K, nb), np.repeat(u, K, axis=0))
             sf = sf.reshape(M, K, nb)
@@ -908,11 +934,10 @@ class FaultUKF(_AugmentedKalman):
             # plant part of the mean, whose transition is computed once (the same numbers
             # as computing it again: the model maps each row on its own)
             n = self.nplant
-            idx = np.r_[0:n + 1, nb + 1:nb + n + 1]
+            idx = self._plant_points
             sf = sig @ self.Abar.T  # the fault part, A_s s
             xp = self.model.transition(sig[:, idx, :n].reshape(-1, n),
                                        np.repeat(u, idx.size, axis=0)).reshape(M, -1, n)
             sf[:, :, :n] = xp[:, :1]
             sf[:, idx, :n] = xp
-        st.x[rows], st.P[rows], st.sigmas[rows] = batched.ukf_predict(
-            sf, self._Wm, self._Wc, self.Q, self.alpha, self.kappa)
+        return sf
