@@ -160,17 +160,70 @@ class MMPPlant:
         ((1, 4), True)
         """
         mmp = self._mmp
-        if self._checked is None or self._checked[0] is not self.params \
-                or self._checked[1] != self.substeps:
-            # the options mmp_step checks, once per (params, substeps) in use
-            mmp._parameters._check_params(self.params)
-            mmp._stepping._check_step_options(1e-3, self.substeps, mmp.DEFAULT_METHOD)
-            self._checked = (self.params, self.substeps)
+        self._check_options()
         y, retries = mmp._stepping._step_batch(
             x, self.K_u * u, DISTURBANCE_FORCE * d, self.params, 1e-3, self.substeps,
             mmp.DEFAULT_METHOD, mmp.DEFAULT_MAX_HALVINGS)
         self.retries += int(retries.sum())
         return y
+
+    def _check_options(self):
+        # the options mmp_step checks, once per (params, substeps) in use
+        if self._checked is None or self._checked[0] is not self.params \
+                or self._checked[1] != self.substeps:
+            self._mmp._parameters._check_params(self.params)
+            self._mmp._stepping._check_step_options(1e-3, self.substeps,
+                                                    self._mmp.DEFAULT_METHOD)
+            self._checked = (self.params, self.substeps)
+
+    def step_and_jacobian(self, x, u, d, backend="auto"):
+        """:meth:`step` and its Jacobians in the state, ``J[i] = d x1[i] / d x[i]``.
+
+        The tangent of the stepper's SDIRK2 sub-steps (those it took, halvings
+        included): per stage ``dY = (I - g h J_f(Y))^-1 dc`` with ``J_f`` the
+        forward-difference Jacobian of the right-hand side at the converged stage, the
+        matrix the stepper's Newton iteration uses; the same in the compiled stepper and
+        the numpy reference (``backend``, as for :func:`sftc.plants.mmp.mmp_step`).
+
+        Parameters
+        ----------
+        x : ndarray, shape (N, 4)
+            Physical states.
+        u, d : ndarray, shape (N,)
+            The paper model's input and disturbance, as for :meth:`step`.
+        backend : {"auto", "numba", "numpy"}
+
+        Returns
+        -------
+        x1 : ndarray, shape (N, 4)
+            The states one sample later (:meth:`step`'s).
+        J : ndarray, shape (N, 4, 4)
+            Their Jacobians with respect to x (SI units).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> plant = MMPPlant(nsensors=2)
+        >>> x0 = plant.initial_state()[None]
+        >>> x1, J = plant.step_and_jacobian(x0, np.zeros(1), np.zeros(1))
+        >>> bool(np.array_equal(x1, plant.step(x0, np.zeros(1), np.zeros(1))))
+        True
+        >>> J.shape, round(float(J[0, 0, 0]), 3), bool(0 < J[0, 0, 1] < 1e-3)
+        ((1, 4, 4), 1.0, True)
+        """
+        mmp = self._mmp
+        self._check_options()
+        compiled = mmp._stepping._use_compiled(backend)
+        x = mmp._physics._as_states(x)
+        if x.ndim != 2:
+            raise ValueError(f"x must have shape (N, 4); found shape {x.shape}")
+        w = mmp._physics._as_inputs(self.K_u * np.asarray(u, float), "u", x)
+        dd = mmp._physics._as_inputs(DISTURBANCE_FORCE * np.asarray(d, float), "d", x)
+        y, J, retries = mmp._stepping._step_jacobian(
+            np.ascontiguousarray(x), w, dd, self.params, 1e-3, self.substeps,
+            mmp.DEFAULT_MAX_HALVINGS, compiled)
+        self.retries += int(retries.sum())
+        return y, J
 
     def output(self, x):
         """Readings of the ``nsensors`` position sensors in mm, shape (N, nsensors).

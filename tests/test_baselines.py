@@ -268,16 +268,52 @@ def central(model, z, u, h):
 
 @pytest.mark.parametrize("z", [[0.0, 0.0, 0.0, 0.0], [0.5, 2.0, 0.05, -0.02],
                                [-1.0, -5.0, 0.3, 0.1], [0.2, 20.0, 0.5, 0.2]])
-def test_mmp_jacobian_rule_against_fourth_order_richardson(mmp_model, z):
+@pytest.mark.parametrize("rule", ["tangent", "central"])
+def test_mmp_jacobian_rule_against_fourth_order_richardson(mmp_model, z, rule):
     # (4 D(h/2) - D(h)) / 3 cancels the h^2 error of central differences D(h): a
-    # fourth-order rule; the model's step 1e-4 must agree with it to 1e-5 per column
+    # fourth-order rule; the model's Jacobian (the tangent of the stepper's sub-steps,
+    # or central differences with the step 1e-4) must agree with it to 1e-5 per column
+    from sftc.baselines import MMPFilterModel
+
     z = np.array(z)
-    J = mmp_model.jacobian(z[None], np.zeros((1, 1)))[0]
+    model = mmp_model if rule == "tangent" else MMPFilterModel(mmp_model.plant,
+                                                               jacobian="central")
+    assert model.jacobian_rule == rule
+    J = model.jacobian(z[None], np.zeros((1, 1)))[0]
     ref = (4 * central(mmp_model, z, 0.0, 5e-4) - central(mmp_model, z, 0.0, 1e-3)) / 3
     err = np.max(np.abs(J - ref), axis=0) / np.max(np.abs(ref), axis=0)
     assert np.all(err < 1e-5), err
     # sensitivities of one 1-ms sample: dx/dx ~ 1; dx/dv below Ts (the speed decays)
     assert J[0, 0] == pytest.approx(1.0, abs=1e-3) and 0 < J[0, 1] < 1e-3
+
+
+def test_mmp_model_jacobian_options(mmp_model):
+    from sftc.baselines import MMPFilterModel
+
+    with pytest.raises(ValueError, match="jacobian must be one of 'tangent', 'central'; "
+                                         "found 'forward'"):
+        MMPFilterModel(mmp_model.plant, jacobian="forward")
+
+    class NoTangent:  # a plant with the stepper but without its tangent
+        def __init__(self, plant):
+            self._p = plant
+
+        def __getattr__(self, name):
+            if name == "step_and_jacobian":
+                raise AttributeError(name)
+            return getattr(self._p, name)
+
+    with pytest.raises(TypeError, match="needs the plant's step_and_jacobian"):
+        MMPFilterModel(NoTangent(mmp_model.plant))
+    central = MMPFilterModel(NoTangent(mmp_model.plant), jacobian="central")
+    # the transition is the same whatever the rule; the Jacobians agree closely
+    z, u = np.array([[0.5, 2.0, 0.05, -0.02]]), np.array([[0.1]])
+    z1, J = mmp_model.transition_and_jacobian(z, u)
+    z1c, Jc = central.transition_and_jacobian(z, u)
+    np.testing.assert_array_equal(z1, z1c)
+    np.testing.assert_array_equal(z1, mmp_model.transition(z, u))
+    assert np.max(np.abs(J - Jc)) < 1e-4 * np.max(np.abs(Jc))
+    assert "jacobian='tangent'" in repr(mmp_model)
 
 
 def test_mmp_model_coordinates_and_disturbance_input(mmp_model):

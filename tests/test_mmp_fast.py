@@ -289,3 +289,60 @@ def test_plant_step_equals_mmp_step_and_checks(monkeypatch, numba):
     plant.substeps = 0  # the options are checked when they change
     with pytest.raises(ValueError, match="substeps must be a positive integer"):
         plant.step(x, u, d)
+
+
+def _richardson(x, w, d, substeps):
+    """Fourth-order Richardson extrapolation of central differences of the numpy stepper,
+    steps 1e-4 and 5e-5 of the state scale (1 cm, 0.1 m/s, 1 MPa, 1 MPa)."""
+    scale = np.array([1e-2, 1e-1, 1e6, 1e6])
+
+    def central(h):
+        J = np.empty((len(x), 4, 4))
+        for j in range(4):
+            e = np.zeros(4)
+            e[j] = h * scale[j]
+            J[:, :, j] = (mmp_step(x + e, w, d, substeps=substeps, backend="numpy")
+                          - mmp_step(x - e, w, d, substeps=substeps, backend="numpy")) / (2 * e[j])
+        return J
+
+    return (4 * central(5e-5) - central(1e-4)) / 3
+
+
+def _column_error(J, ref):
+    """Per run, the largest error of a column relative to that column's largest entry."""
+    return (np.abs(J - ref).max(axis=1) / np.abs(ref).max(axis=1)).max(axis=1)
+
+
+@pytest.mark.parametrize("substeps, violent", [(4, False), (2, True)])
+def test_tangent_of_the_stepper_in_both_backends(substeps, violent):
+    # the Jacobian carried through the SDIRK2 sub-steps (halvings included): the states
+    # are the plain stepper's, bitwise; the Jacobians of the two backends agree to the
+    # rounding of the forward-difference Jacobians of f they are made of; both agree
+    # with Richardson-extrapolated central differences of the map
+    from sftc.plants.mmp._stepping import _step_jacobian
+
+    rng = np.random.default_rng(11 if violent else 4)
+    n = 60
+    x = _random_states(rng, n)
+    w = rng.uniform(-400.0, 400.0, n) if violent else rng.uniform(-30.0, 30.0, n)
+    d = rng.uniform(-1.5e4, 1.5e4, n) if violent else rng.uniform(-300.0, 300.0, n)
+    ok, _ = _reference_runs(x, w, d, substeps=substeps)
+    x, w, d = x[ok], w[ok], d[ok]
+    yn, Jn, rn = _step_jacobian(x, w, d, P, 1e-3, substeps, 10, False)
+    y, r = mmp_step(x, w, d, substeps=substeps, backend="numpy", return_retries=True)
+    np.testing.assert_array_equal(yn, y)
+    np.testing.assert_array_equal(rn, r)
+    assert np.sum(r > 0) > (3 if violent else 0)  # sub-steps halved in some runs
+    ref = _richardson(x, w, d, substeps)
+    err = _column_error(Jn, ref)
+    # away from the valves' kinks (most random states): to 1e-5
+    assert np.mean(err < 1e-5) > 0.6 and np.median(err) < 1e-5, np.sort(err)
+    if _kernels.numba_available():
+        yk, Jk, rk = _step_jacobian(x, w, d, P, 1e-3, substeps, 10, True)
+        np.testing.assert_array_equal(yk, mmp_step(x, w, d, substeps=substeps,
+                                                   backend="numba"))
+        np.testing.assert_array_equal(rk, r)
+        # forward differences amplify the backends' rounding (ulps of exp, tanh) by
+        # 1 / sqrt(eps): most columns agree to 1e-7, those at a valve's kink to 1e-4
+        err = _column_error(Jk, Jn)
+        assert np.median(err) < 1e-6 and np.all(err < 1e-4), np.sort(err)

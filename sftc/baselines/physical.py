@@ -17,15 +17,23 @@ here of the physical model (1)-(11) of :mod:`sftc.plants.mmp`:
   used through its public interface, so that end stops, the cavitation floor and
   step-size control of the stepper are in the filter's model too) at the control
   input ``u + u_op`` and zero disturbance (the disturbance is process noise);
-- **Jacobian** :meth:`~MMPFilterModel.jacobian`: central differences of that map with
-  the step :data:`FD_STEP` = 1e-4 in every coordinate (0.1 um, 0.1 um/s, 100 Pa), all
-  perturbed states of all runs in one call of the stepper. The stepper is an implicit
-  SDIRK2 solved by Newton to 1e-8 (in units of 1 cm, 0.1 m/s, 1 MPa), so its output
-  carries an iteration error far below the perturbation; the tests compare the rule
-  with a fourth-order Richardson extrapolation of central differences (steps 1e-3 and
-  5e-4): it agrees to 1e-5 relative per column away from the valves' switching
-  points (``tests/test_baselines.py``). A complex step cannot pass through the compiled
-  stepper, and the map is not analytic where a valve switches.
+- **Jacobian** :meth:`~MMPFilterModel.jacobian`: by default (``jacobian="tangent"``)
+  the tangent of the stepper's map, carried through the SDIRK2 sub-steps it takes
+  (:meth:`sftc.casestudy.MMPPlant.step_and_jacobian`): per stage
+  ``dY = (I - g h J_f(Y))^-1 dc`` with ``J_f`` the forward-difference Jacobian of the
+  right-hand side at the converged stage (the matrix of the stepper's Newton
+  iteration), composed over the accepted sub-steps. It is computed with the
+  transition, about 3 times the cost of one stepper call where central differences
+  cost 9 (the state and 8 perturbed states). ``jacobian="central"``: central
+  differences of the map with the step :data:`FD_STEP` = 1e-4 in every coordinate
+  (0.1 um, 0.1 um/s, 100 Pa), all perturbed states of all runs in one call of the
+  stepper (the stepper is an implicit SDIRK2 solved by Newton to 1e-8 in units of
+  1 cm, 0.1 m/s, 1 MPa, so its output carries an iteration error far below the
+  perturbation). The tests compare both with a fourth-order Richardson extrapolation
+  of central differences (steps 1e-3 and 5e-4): they agree with it to 1e-5 relative
+  per column away from the valves' switching points (``tests/test_baselines.py``). A
+  complex step cannot pass through the compiled stepper, and the map is not analytic
+  where a valve switches.
 - **disturbance input** ``MMPFilterModel.Dd``: the derivative of the map with
   respect to the loop's disturbance ``d`` (central difference, step 1e-3) at the
   reference state, the ``D_d`` of the tuning rule :func:`sftc.baselines.kalman_tuning`.
@@ -46,7 +54,7 @@ True
 
 import numpy as np
 
-__all__ = ["MMPFilterModel", "FD_STEP", "STATE_SCALE"]
+__all__ = ["MMPFilterModel", "FD_STEP", "STATE_SCALE", "JACOBIANS"]
 
 #: Scaling of the filter coordinates: (x_p, v_p, P_h, P_r) in mm, mm/s, MPa, MPa.
 STATE_SCALE = np.array([1e3, 1e3, 1e-6, 1e-6])
@@ -55,6 +63,11 @@ STATE_SCALE = np.array([1e3, 1e3, 1e-6, 1e-6])
 FD_STEP = 1e-4
 
 _D_STEP = 1e-3  # step in the loop's disturbance d for MMPFilterModel.Dd
+
+#: The Jacobian rules of :class:`MMPFilterModel`.
+JACOBIANS = ("tangent", "central")
+
+_SCALE_RATIO = STATE_SCALE[:, None] / STATE_SCALE[None, :]  # [i, j] = S_i / S_j
 
 
 class MMPFilterModel:
@@ -68,7 +81,10 @@ class MMPFilterModel:
         ``u_op``.
     fd_step : float, optional
         Central-difference step of the Jacobian in filter coordinates
-        (default :data:`FD_STEP`).
+        (default :data:`FD_STEP`), for ``jacobian="central"``.
+    jacobian : {"tangent", "central"}
+        The Jacobian of the transition: the tangent of the stepper's sub-steps
+        (default; needs the plant's ``step_and_jacobian``) or central differences.
 
     Attributes
     ----------
@@ -96,7 +112,7 @@ class MMPFilterModel:
     nstates = 4
     ninputs = 1
 
-    def __init__(self, plant, fd_step=FD_STEP):
+    def __init__(self, plant, fd_step=FD_STEP, jacobian="tangent"):
         for attr in ("step", "noutputs", "x_op", "y_op", "u_op"):
             if not hasattr(plant, attr):
                 raise TypeError("plant must be a physical MMP plant (sftc.casestudy.MMPPlant) "
@@ -104,8 +120,15 @@ class MMPFilterModel:
                                 f"{type(plant).__name__} without {attr!r}")
         if not np.isfinite(fd_step) or fd_step <= 0:
             raise ValueError(f"fd_step must be a positive finite number; found {fd_step!r}")
+        if jacobian not in JACOBIANS:
+            raise ValueError(f"jacobian must be one of {', '.join(map(repr, JACOBIANS))}; "
+                             f"found {jacobian!r}")
+        if jacobian == "tangent" and not callable(getattr(plant, "step_and_jacobian", None)):
+            raise TypeError(f"jacobian='tangent' needs the plant's step_and_jacobian; "
+                            f"{type(plant).__name__} has none (use jacobian='central')")
         self.plant = plant
         self.fd_step = float(fd_step)
+        self.jacobian_rule = jacobian
         p = int(plant.noutputs)
         y_op = np.asarray(plant.y_op, float).reshape(-1)
         if y_op.shape != (p,) or np.ptp(y_op) != 0:
@@ -122,7 +145,8 @@ class MMPFilterModel:
         self.Dd = ((z1[0] - z1[1]) / (2 * _D_STEP))[:, None]
 
     def __repr__(self):
-        return (f"MMPFilterModel(noutputs={self.C.shape[0]}, fd_step={self.fd_step:g}, "
+        return (f"MMPFilterModel(noutputs={self.C.shape[0]}, "
+                f"jacobian={self.jacobian_rule!r}, fd_step={self.fd_step:g}, "
                 f"substeps={getattr(self.plant, 'substeps', None)})")
 
     @property
@@ -198,10 +222,13 @@ class MMPFilterModel:
         return self.model_state(x)
 
     def jacobian(self, z, u):
-        """Central-difference Jacobians of :meth:`transition`, shape (M, 4, 4).
+        """Jacobians of :meth:`transition` in z, shape (M, 4, 4).
 
-        ``J[:, i, j] = (f(z + h e_j) - f(z - h e_j))_i / (2 h)``, ``h = fd_step``; the
-        8 M perturbed states go through the stepper in one call.
+        ``jacobian="tangent"``: the tangent of the stepper's sub-steps in filter
+        coordinates, ``S J_x S^-1`` with ``J_x`` of
+        :meth:`sftc.casestudy.MMPPlant.step_and_jacobian`; ``"central"``:
+        ``J[:, i, j] = (f(z + h e_j) - f(z - h e_j))_i / (2 h)``, ``h = fd_step``, the
+        8 M perturbed states through the stepper in one call.
 
         Examples
         --------
@@ -227,6 +254,10 @@ class MMPFilterModel:
         z = np.asarray(z, float)
         u = np.asarray(u, float)
         M, n, h = z.shape[0], 4, self.fd_step
+        if self.jacobian_rule == "tangent":
+            x1, Jx = self.plant.step_and_jacobian(self.physical_state(z),
+                                                  u[:, 0] + self.u_op, np.zeros(M))
+            return self.model_state(x1), Jx * _SCALE_RATIO
         # rows: z, then z + h e_j (j = 0..3), then z - h e_j
         Z = np.repeat(z[None], 2 * n + 1, axis=0)
         j = np.arange(n)

@@ -371,7 +371,7 @@ def _newton_stage(c0, c1, c2, c3, y0, y1, y2, y3, w, d, prm, gh, Minv):
 
 def _sdirk2_substep(y0, y1, y2, y3, w, d, prm, h):
     """One SDIRK2 sub-step, as _stepping._sdirk2_substep: the new state and -1.0, or the
-    failed Newton update."""
+    failed Newton update; then the first stage Y1."""
     g = prm[_GAMMA]
     gh = g * h
     s0, s1, s2, s3 = prm[_S], prm[_S + 1], prm[_S + 2], prm[_S + 3]
@@ -382,7 +382,7 @@ def _sdirk2_substep(y0, y1, y2, y3, w, d, prm, h):
         y0, y1, y2, y3, y0 + gh * s0 * v0, y1 + gh * s1 * v1, y2 + gh * s2 * v2,
         y3 + gh * s3 * v3, w, d, prm, gh, Minv)
     if status != -1.0:
-        return a0, a1, a2, a3, status
+        return a0, a1, a2, a3, status, a0, a1, a2, a3
     # stage 2 (= the new state): Y2 = y + (1 - g) h F1 + g h f(Y2), F1 = f(Y1) = (Y1 - y)/gh;
     # guess: the stage equation linearised about Y1
     b = (1.0 - g) * h
@@ -393,7 +393,30 @@ def _sdirk2_substep(y0, y1, y2, y3, w, d, prm, h):
     e0, e1, e2, e3, status, _ = _newton_stage(
         c0, c1, c2, c3, a0 + s0 * v0, a1 + s1 * v1, a2 + s2 * v2, a3 + s3 * v3,
         w, d, prm, gh, Minv)
-    return e0, e1, e2, e3, status
+    return e0, e1, e2, e3, status, a0, a1, a2, a3
+
+
+def _matmul4(m, S, T):
+    # T = m @ S, m a 16-tuple row by row, S and T (4, 4) arrays (T may not be S)
+    for j in range(4):
+        T[0, j], T[1, j], T[2, j], T[3, j] = _solve(m, S[0, j], S[1, j], S[2, j], S[3, j])
+
+
+def _sdirk2_tangent(Y1, Y2, w, d, prm, h, S, T):
+    """The sensitivity S (4, 4, scaled coordinates) carried through an accepted sub-step
+    with stages Y1, Y2 (4-tuples), in place, as _stepping._sdirk2_tangent: dY1 =
+    (I - gh J(Y1))^-1 dy, dc = dy + (1 - g)/g (dY1 - dy), dY2 = (I - gh J(Y2))^-1 dc,
+    J the forward-difference Jacobian of the stepper's Newton matrices."""
+    g = prm[_GAMMA]
+    gh = g * h
+    r = (1.0 - g) / g
+    _, _, _, _, M1 = _newton_matrix(Y1[0], Y1[1], Y1[2], Y1[3], w, d, prm, gh)
+    _matmul4(M1, S, T)
+    for i in range(4):
+        for j in range(4):
+            T[i, j] = S[i, j] + r * (T[i, j] - S[i, j])
+    _, _, _, _, M2 = _newton_matrix(Y2[0], Y2[1], Y2[2], Y2[3], w, d, prm, gh)
+    _matmul4(M2, T, S)
 
 
 def _rk4_substep(y0, y1, y2, y3, w, d, prm, h):
@@ -408,14 +431,16 @@ def _rk4_substep(y0, y1, y2, y3, w, d, prm, h):
             y2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + e2), y3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + e3))
 
 
-def _advance(y0, y1, y2, y3, w, d, prm, Ts, substeps, method, max_halvings):
+def _advance(y0, y1, y2, y3, w, d, prm, Ts, substeps, method, max_halvings, S, T):
     """One sample: the new state, 0 and the number of sub-step halvings; or 1 and the
     failed Newton update at the smallest sub-step; or 2 (a non-finite state).
 
     Step-size control as _stepping._sdirk2_adaptive: a piece whose Newton iteration fails is
     retried with half the step, down to h / 2**max_halvings; the longer step resumes
-    at its own boundaries.
+    at its own boundaries. With S of shape (4, 4) (else (0, 0)), SDIRK2 only: S is
+    carried through every accepted sub-step (:func:`_sdirk2_tangent`; T is workspace).
     """
+    tangent = S.shape[0] == 4
     h = Ts / substeps
     retries = 0
     full = 1 << max_halvings
@@ -425,8 +450,12 @@ def _advance(y0, y1, y2, y3, w, d, prm, Ts, substeps, method, max_halvings):
             pos = 0
             while pos < full:
                 hs = h / (2.0 ** level)
-                a0, a1, a2, a3, status = _sdirk2_substep(y0, y1, y2, y3, w, d, prm, hs)
+                a0, a1, a2, a3, status, b0, b1, b2, b3 = _sdirk2_substep(
+                    y0, y1, y2, y3, w, d, prm, hs)
                 if status == -1.0:
+                    if tangent:
+                        _sdirk2_tangent((b0, b1, b2, b3), (a0, a1, a2, a3), w, d, prm, hs,
+                                        S, T)
                     y0, y1, y2, y3 = a0, a1, a2, a3
                     pos += 1 << (max_halvings - level)
                     while level > 0 and pos % (1 << (max_halvings - level + 1)) == 0:
@@ -454,15 +483,27 @@ def prange(*args):
     return range(*args)
 
 
-def _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries):
+def _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J,
+              S, T):
     """out[i] = one sample from X[i] with inputs W[i], D[i]; status[i], info[i];
-    retries[i] += the sub-step halvings."""
+    retries[i] += the sub-step halvings. With J of shape (N, 4, 4) (else (0, 4, 4)):
+    J[i] = d out[i] / d X[i], the tangent of the SDIRK2 sub-steps (S, T: (4, 4)
+    workspace, else (0, 0))."""
+    tangent = J.shape[0] > 0
+    if tangent:
+        for a in range(4):
+            for b in range(4):
+                S[a, b] = 1.0 if a == b else 0.0
     y0, y1, y2, y3, st, size, r = _advance(X[i, 0], X[i, 1], X[i, 2], X[i, 3], W[i], D[i],
-                                           prm, Ts, substeps, method, mh)
+                                           prm, Ts, substeps, method, mh, S, T)
     out[i, 0], out[i, 1], out[i, 2], out[i, 3] = y0, y1, y2, y3
     status[i] = st
     info[i] = size
     retries[i] += r
+    if tangent:  # scaled coordinates y / s back to physical ones: s_a S[a, b] / s_b
+        for a in range(4):
+            for b in range(4):
+                J[i, a, b] = S[a, b] * prm[_RATIO + 4 * b + a]
 
 
 def _simulate_run(i, X0, W, D, prm, Ts, substeps, method, mh, X, status, info, kfail,
@@ -471,9 +512,10 @@ def _simulate_run(i, X0, W, D, prm, Ts, substeps, method, mh, X, status, info, k
     y0, y1, y2, y3 = X0[i, 0], X0[i, 1], X0[i, 2], X0[i, 3]
     X[i, 0, 0], X[i, 1, 0], X[i, 2, 0], X[i, 3, 0] = y0, y1, y2, y3
     status[i] = 0
+    none = np.empty((0, 0))
     for k in range(W.shape[1] - 1):
         y0, y1, y2, y3, st, size, r = _advance(y0, y1, y2, y3, W[i, k], D[i, k], prm, Ts,
-                                               substeps, method, mh)
+                                               substeps, method, mh, none, none)
         retries[i] += r
         if st != 0:
             status[i] = st
@@ -488,14 +530,22 @@ def _simulate_run(i, X0, W, D, prm, Ts, substeps, method, mh, X, status, info, k
 # whichever variant was cached first.
 
 
-def _step_serial(X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries):
+def _step_serial(X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J):
+    m = 4 if J.shape[0] > 0 else 0
+    S = np.empty((m, m))
+    T = np.empty((m, m))
     for i in range(X.shape[0]):
-        _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries)
+        _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J,
+                  S, T)
 
 
-def _step_parallel(X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries):
+def _step_parallel(X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J):
+    m = 4 if J.shape[0] > 0 else 0
     for i in prange(X.shape[0]):  # runs are independent: each thread owns whole runs
-        _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries)
+        S = np.empty((m, m))
+        T = np.empty((m, m))
+        _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J,
+                  S, T)
 
 
 def _simulate_parallel(X0, W, D, prm, Ts, substeps, method, mh, X, status, info, kfail,
@@ -507,7 +557,7 @@ def _simulate_parallel(X0, W, D, prm, Ts, substeps, method, mh, X, status, info,
 
 _HELPERS = (_clip, _floored, _stop_force, _friction, _volumes, _check_valve, _relief_valve,
             _assemble, _rhs, _inv4, _delta, _column, _newton_matrix, _solve, _newton_stage, _sdirk2_substep,
-            _rk4_substep, _advance, _step_run, _simulate_run)
+            _matmul4, _sdirk2_tangent, _rk4_substep, _advance, _step_run, _simulate_run)
 _KERNELS = {("step", False): _step_serial, ("step", True): _step_parallel,
             ("simulate", True): _simulate_parallel}
 _PY = {f.__name__: f for f in _HELPERS + tuple(_KERNELS.values())}
@@ -571,21 +621,26 @@ def _raise(status, info, method, max_halvings, where=""):
     )
 
 
-def step(x2, w, d, prm, Ts, substeps, method, max_halvings, retries):
+_NO_JACOBIAN = np.empty((0, 4, 4))
+
+
+def step(x2, w, d, prm, Ts, substeps, method, max_halvings, retries, jacobian=False):
     """One sample for N runs: x2 (N, 4), w and d (N,); as _stepping._step_unchecked.
-    ``retries`` (N,) int64 is incremented by each run's sub-step halvings."""
+    ``retries`` (N,) int64 is incremented by each run's sub-step halvings. With
+    ``jacobian`` (SDIRK2 only): also the Jacobians d out / d x2 (N, 4, 4)."""
     N = x2.shape[0]
     parallel = N >= PARALLEL_MIN_RUNS and _num_threads() > 1
     kernel = get("step", parallel)
     out = np.empty((N, 4))
     status = np.empty(N, np.int64)
     info = np.empty(N)
+    J = np.empty((N, 4, 4)) if jacobian else _NO_JACOBIAN
     kernel(np.ascontiguousarray(x2, dtype=float), np.ascontiguousarray(w, dtype=float),
            np.ascontiguousarray(d, dtype=float), prm, float(Ts), int(substeps),
-           _METHOD_CODES[method], int(max_halvings), out, status, info, retries)
+           _METHOD_CODES[method], int(max_halvings), out, status, info, retries, J)
     if status.any():
         _raise(status, info, method, max_halvings)
-    return out
+    return (out, J) if jacobian else out
 
 
 def simulate(x0, W, D, prm, Ts, substeps, method, max_halvings):

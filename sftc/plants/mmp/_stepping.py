@@ -93,8 +93,9 @@ def _newton_stage(c, Y, w, d, p, gh, Minv):
 def _sdirk2_substep(y, w, d, p, h):
     """One sub-step of the L-stable, stiffly accurate 2-stage SDIRK of order 2.
 
-    ``h`` has shape (N,) (the runs' own sub-steps). Returns the new states and per run
-    -1.0 (converged) or the last scaled Newton update of the stage that failed.
+    ``h`` has shape (N,) (the runs' own sub-steps). Returns the new states, per run
+    -1.0 (converged) or the last scaled Newton update of the stage that failed, and the
+    first stages Y1.
     """
     g = _SDIRK_GAMMA
     h = np.broadcast_to(np.asarray(h, dtype=float), y.shape[:1])
@@ -112,8 +113,27 @@ def _sdirk2_substep(y, w, d, p, h):
         if r.size:
             out[r], st = _sdirk2_stage2(y[r], Y1[r], w[r], d[r], p, h[r], Minv[r])
             status[r] = st
-        return out, status
-    return _sdirk2_stage2(y, Y1, w, d, p, h, Minv)
+        return out, status, Y1
+    return (*_sdirk2_stage2(y, Y1, w, d, p, h, Minv), Y1)
+
+
+def _sdirk2_tangent(Y1, Y2, w, d, p, h, S):
+    """The sensitivities S (N, 4, 4, in the scaled coordinates y / _STATE_SCALE) carried
+    through accepted sub-steps with stages Y1, Y2 (N, 4) and steps h (N,).
+
+    Differentiating the stage equations: ``dY1 = (I - gh J(Y1))^-1 dy``; the second
+    stage's constant ``c = y + (1 - g)/g (Y1 - y)`` (``F1 = (Y1 - y) / gh``) gives
+    ``dc = dy + (1 - g)/g (dY1 - dy)``; ``dY2 = (I - gh J(Y2))^-1 dc``, J the
+    forward-difference Jacobian of the Newton matrices (:func:`_newton_matrix`) at the
+    converged stages. The compiled stepper does the same (``_kernels._sdirk2_tangent``).
+    """
+    g = _SDIRK_GAMMA
+    gh = g * h
+    _, M1 = _newton_matrix(Y1, w, d, p, gh)
+    T = M1 @ S
+    T = S + ((1.0 - g) / g) * (T - S)
+    _, M2 = _newton_matrix(Y2, w, d, p, gh)
+    return M2 @ T
 
 
 def _sdirk2_stage2(y, Y1, w, d, p, h, Minv):
@@ -130,7 +150,7 @@ def _sdirk2_stage2(y, Y1, w, d, p, h, Minv):
     return Y2, status
 
 
-def _sdirk2_adaptive(y, w, d, p, h, substeps, max_halvings, retries):
+def _sdirk2_adaptive(y, w, d, p, h, substeps, max_halvings, retries, S=None):
     """``substeps`` sub-steps of length ``h`` with step-size control, per run.
 
     A run whose Newton iteration does not converge retries the piece with half the
@@ -139,6 +159,8 @@ def _sdirk2_adaptive(y, w, d, p, h, substeps, max_halvings, retries):
     so that the step grows back at the boundaries of the longer steps. ``retries``
     (N,) counts the halvings, in place. Returns the new states and per run -1.0, or the
     failed Newton update at the smallest step (that run then stops where it failed).
+    ``S`` (N, 4, 4), if given, is carried through every accepted sub-step, in place
+    (:func:`_sdirk2_tangent`).
     """
     n = y.shape[0]
     unit = 1 << max_halvings  # a sub-step in units of the smallest step
@@ -151,9 +173,11 @@ def _sdirk2_adaptive(y, w, d, p, h, substeps, max_halvings, retries):
     while rows.size:
         lv = level[rows]
         hs = h / (2.0 ** lv)  # exact: a power of two
-        Y, st = _sdirk2_substep(y[rows], w[rows], d[rows], p, hs)
+        Y, st, Y1 = _sdirk2_substep(y[rows], w[rows], d[rows], p, hs)
         ok = st == -1.0
         good = rows[ok]
+        if S is not None and good.size:
+            S[good] = _sdirk2_tangent(Y1[ok], Y[ok], w[good], d[good], p, hs[ok], S[good])
         y[good] = Y[ok]
         pos[good] += np.left_shift(1, max_halvings - level[good])
         for _ in range(max_halvings):  # the longer step again at its boundaries
@@ -226,15 +250,15 @@ def _use_compiled(backend):
 
 
 def _step_unchecked(x2, w, d, p, Ts, substeps, method, max_halvings=0, retries=None,
-                    where=""):
+                    where="", S=None):
     """One sample for N runs (N, 4); ``retries`` (N,), if given, counts the halvings;
-    ``where`` is added to the error messages."""
+    ``where`` is added to the error messages; ``S`` (SDIRK2), see _sdirk2_adaptive."""
     h = Ts / substeps
     y = x2
     if method == "sdirk2":
         if retries is None:
             retries = np.zeros(x2.shape[0], np.int64)
-        y, status = _sdirk2_adaptive(y, w, d, p, h, substeps, max_halvings, retries)
+        y, status = _sdirk2_adaptive(y, w, d, p, h, substeps, max_halvings, retries, S)
         bad = status != -1.0
         if bad.any():
             raise newton_failure(float(np.max(status[bad])), max_halvings, where)
@@ -251,6 +275,21 @@ def _step_unchecked(x2, w, d, p, Ts, substeps, method, max_halvings=0, retries=N
 
 _F64 = np.dtype(float)
 _SUM = np.add.reduce
+
+
+def _step_jacobian(x, w, d, p, Ts, substeps, max_halvings, compiled):
+    """One SDIRK2 sample for N runs and its Jacobians in the state (internal; checked
+    arrays x (N, 4), w, d (N,)): ``(states (N, 4), J (N, 4, 4), retries (N,))``,
+    ``J[i] = d states[i] / d x[i]``, the tangent of the sub-steps taken
+    (:func:`_sdirk2_tangent`), the compiled stepper's or the numpy reference's."""
+    retries = np.zeros(x.shape[0], np.int64)
+    if compiled:
+        y, J = _mmp_kernels.step(x, w, d, p._kernel_array, Ts, substeps, "sdirk2",
+                                 max_halvings, retries, jacobian=True)
+        return y, J, retries
+    S = np.repeat(_EYE4[None], x.shape[0], axis=0)
+    y = _step_unchecked(x, w, d, p, Ts, substeps, "sdirk2", max_halvings, retries, S=S)
+    return y, S * np.swapaxes(_SCALE_RATIO, 1, 2), retries  # back: s_i S[i, j] / s_j
 
 
 def _step_batch(x, w, d, p, Ts, substeps, method, max_halvings):
