@@ -32,7 +32,8 @@ from ._validate import check_choice, check_kwargs, positive_scalar
 from .conditions import check_H, general_H, uio_conditions
 from .descriptor import augment
 from .exceptions import InfeasibleDesignError, UIOExistenceError, CertificateWarning
-from .lmi.backends import get_backend, SDPSpec, DEFAULT_MAX_ITERS, DEFAULT_TIME_LIMIT
+from .lmi.backends import get_backend, SDPSpec, DEFAULT_MAX_ITERS, DEFAULT_TIME_LIMIT, \
+    PHASE1_TRACE
 from .lmi.certificate import DEFAULT_MARGIN, certify, disk_lyapunov_P
 from .lmi.scaling import design_scaling
 from .lmi.feasibility import common_margin, feasibility_report, largest_lipschitz
@@ -48,6 +49,9 @@ _DELTAS = (1e-6, 1e-4, 1e-3)
 # default relative tolerance of the gamma refinement, and its cap on extra solves
 DEFAULT_GAMMA_RTOL = 0.01
 _MAX_REFINE_SOLVES = 40
+# a phase-1 margin below -_PROBE_T_TOL (scaled coordinates, trace(P) <= 1e4 dim) decides
+# that a fixed gamma is not certifiable; CLARABEL's optimum is accurate to about 1e-8
+_PROBE_T_TOL = 1e-7
 
 
 def _spec_region(region):
@@ -134,6 +138,13 @@ class UIODesignProblem:
         if time_limit is not None:
             options["time_limit"] = positive_scalar("time_limit", time_limit)
         self.backend = get_backend(backend, solver, **options)
+        # the fixed-gamma probes of the gamma refinement: the same solver without the
+        # compilation of a modelling layer (sftc.lmi.direct), when that solver is CLARABEL
+        self._probe_backend = None
+        if self.backend.name == "cvxpy" and self.backend.solver == "CLARABEL":
+            from .lmi.direct import ClarabelDirect
+
+            self._probe_backend = ClarabelDirect(**options)
         self.Sigma, self.data = lmi_data(aug, self.H, self.lipschitz, self.G_phi, self.H_phi)
         self.theorem = 1 if self.lipschitz is None else 2
         self.structure_notes = ()
@@ -204,16 +215,18 @@ class UIODesignProblem:
     def _to_scaled(info, gamma, epsilon):
         return (None if gamma is None else gamma / info["gamma0"]), epsilon
 
-    def _attempt(self, spec, T, region, gamma, epsilon, delta, info):
-        """One solve, mapped back and certified: ``(result, observer or None)``.
+    def _attempt(self, spec, T, region, gamma, epsilon, delta, info, backend=None):
+        """One solve (on ``backend``, default the problem's), mapped back and certified:
+        ``(result, observer or None)``.
 
         The candidate observer is built from ``(H, L1)`` and checked by the public
         :func:`sftc.certify`, which recomputes every matrix from the observer itself."""
         g0 = info["gamma0"]
         gs, es = self._to_scaled(info, gamma, epsilon)
         disk = region.inner_disk()  # parameters of the disk path; other regions: in spec
-        res = self.backend.solve(spec, center=disk.center, radius_sq=disk.radius ** 2,
-                                 delta=delta, gamma=gs, epsilon=es)
+        res = (backend or self.backend).solve(spec, center=disk.center,
+                                              radius_sq=disk.radius ** 2, delta=delta,
+                                              gamma=gs, epsilon=es)
         self._warnings.extend(res.get("warnings", ()))
         self._nsolves += 1
         if res["P"] is None:
@@ -428,11 +441,32 @@ class UIODesignProblem:
                                   DEFAULT_GAMMA_RTOL if gamma_rtol is None else gamma_rtol)
 
     def _certified_at(self, spec, variant, region, gamma, epsilon):
-        """Observer certified at the fixed ``gamma`` (or None). A larger strictness
-        margin is tried only when the solver returned a point that failed the
-        certificate (an inaccurate point); an infeasible status, a solver error or no
-        point ends the probe (a larger margin only makes the problem harder)."""
+        """Observer certified at the fixed ``gamma`` (or None).
+
+        With CLARABEL, the phase-1 problem (max t) is first solved directly
+        (:mod:`sftc.lmi.direct`, no compilation): its point is certified, or a common
+        margin ``t* < -PROBE_T_TOL`` with the bound on ``trace(P)`` inactive decides
+        "not certifiable at gamma"; anything else (an inaccurate point, ``t*`` near 0,
+        the trace bound active) falls through to the modelling layer's probes. There, a
+        larger
+        strictness margin is tried only when the solver returned a point that failed
+        the certificate (an inaccurate point); an infeasible status, a solver error or
+        no point ends the probe (a larger margin only makes the problem harder), and
+        phase 1 decides last."""
         T, info, _ = variant
+        if self._probe_backend is not None:
+            p1 = SDPSpec(spec.data, self.theorem, True, False, epsilon is None, "phase1",
+                         region=spec.region)
+            res, obs = self._attempt(p1, T, region, gamma, epsilon, 0.0, info,
+                                     backend=self._probe_backend)
+            if obs is not None and obs.certificate.ok:
+                return obs
+            # t* < 0 proves "not certifiable" only where the bound on trace(P) is not
+            # active: then, the problem being convex, dropping the bound changes nothing
+            if res["t"] is not None and res["t"] < -_PROBE_T_TOL and \
+                    str(res["status"]).startswith("optimal") and \
+                    np.trace(res["P"]) < 0.99 * PHASE1_TRACE * len(res["P"]):
+                return None
         for delta in _DELTAS:
             res, obs = self._attempt(spec, T, region, gamma, epsilon, delta, info)
             if obs is not None and obs.certificate.ok:
@@ -440,7 +474,8 @@ class UIODesignProblem:
             if res["P"] is None or str(res["status"]).startswith("infeasible"):
                 break
         # phase 1 (max t): always feasible, so no infeasibility detection to fail
-        p1 = SDPSpec(spec.data, self.theorem, True, False, epsilon is None, "phase1")
+        p1 = SDPSpec(spec.data, self.theorem, True, False, epsilon is None, "phase1",
+                     region=spec.region)
         res, obs = self._attempt(p1, T, region, gamma, epsilon, 0.0, info)
         return obs if obs is not None and obs.certificate.ok else None
 
