@@ -57,6 +57,36 @@ def test_injector_step_by_step_equals_fault_signal_apply(make):
     np.testing.assert_allclose(np.array(ss).T, f.equivalent_additive(Y))
 
 
+def test_injector_batch_of_different_stuck_faults_on_one_of_two_sensors():
+    # runs stuck at different times (one at a given value, one released and stuck
+    # again), on sensor 1 only: each run as FaultSignal.apply, sensor 0 untouched, and
+    # the state passed in is never modified (a new one is returned)
+    from sftc.faults import FaultSignal
+
+    t = np.linspace(0.0, 1.0, 21)
+    again = FaultSignal(values=np.where((t >= 0.1) & (t < 0.3) | (t >= 0.6), 1.0, 0.0),
+                        intervals=[(0.1, 0.3), (0.6, 1.0)], kind="stuck_twice",
+                        mode="stuck")
+    faults = [stuck_at(t, t_on=0.2, t_off=0.5), stuck_at(t, t_on=0.0, value=1.25),
+              again, stuck_at(t, t_on=0.95)]
+    rng = np.random.default_rng(0)
+    Y = rng.normal(size=(4, 2, t.size))
+    inj = cp.SensorFaultInjector(faults, Fs=[[0.0], [1.0]])
+    state, ys = inj.start(), []
+    for k in range(t.size):
+        before = {key: v.copy() for key, v in state.items()}
+        y, s, new = inj.step(k, Y[:, :, k], state)
+        for key in before:
+            np.testing.assert_array_equal(state[key], before[key])
+        np.testing.assert_array_equal(s[:, 0], y[:, 1] - Y[:, 1, k])
+        ys.append(y)
+        state = new
+    ys = np.stack(ys, axis=-1)
+    np.testing.assert_array_equal(ys[:, 0], Y[:, 0])
+    for i, f in enumerate(faults):
+        np.testing.assert_array_equal(ys[i, 1], f.apply(Y[i, 1]))
+
+
 def test_injector_acts_on_the_faulty_sensor_only():
     t = np.arange(4.0)
     inj = cp.SensorFaultInjector([gain(t, t_on=1.0, factor=3.0)], Fs=[[1.0], [0.0]])

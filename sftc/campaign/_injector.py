@@ -70,6 +70,9 @@ class SensorFaultInjector:
         self.Fs_pinv = np.linalg.pinv(self.Fs)
         value = [f.params.get("value") if self.mode == "stuck" else None for f in faults]
         self.stuck_value = np.array([np.nan if v is None else float(v) for v in value])
+        # per step: masks instead of np.ix_ index grids (the same elements)
+        self._on_channel = np.any(self.Fs != 0, axis=1)[None, :]  # (1, p)
+        self._hold_measured = np.isnan(self.stuck_value)[:, None]  # (N, 1)
 
     def start(self):
         """Initial per-run state (the held values of stuck sensors).
@@ -109,16 +112,20 @@ class SensorFaultInjector:
             yf = y + v[:, None] * self.Fs[:, 0] if self.Fs.shape[1] == 1 else y + \
                 (v[:, None] * np.ones((1, self.Fs.shape[1]))) @ self.Fs.T
             return yf, np.repeat(v[:, None], self.Fs.shape[1], axis=1), state
-        yf = np.array(y, dtype=float)
-        ch = self.channels
         if self.mode == "gain":
+            yf = np.array(y, dtype=float)
+            ch = self.channels
             yf[:, ch] = y[:, ch] * (1.0 + v[:, None])
         else:
+            y = np.asarray(y, dtype=float)
             active = v != 0
             onset = active & ~state["active"]
-            hold = state["hold"].copy()
-            fixed = np.where(np.isnan(self.stuck_value)[:, None], y, self.stuck_value[:, None])
-            hold[onset] = fixed[onset]
-            yf[np.ix_(active, ch)] = hold[np.ix_(active, ch)]
+            hold = state["hold"]
+            if onset.any():  # a new copy: the state passed in stays as it was
+                fixed = np.where(self._hold_measured, y, self.stuck_value[:, None])
+                hold = hold.copy()
+                hold[onset] = fixed[onset]
+            # the sensors of Fs of the active runs read the held values
+            yf = np.where(active[:, None] & self._on_channel, hold, y)
             state = {"hold": hold, "active": active}
         return yf, (yf - y) @ self.Fs_pinv.T, state
