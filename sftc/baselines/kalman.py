@@ -25,7 +25,8 @@ Filters on the physical plant (``ekf-nl``, ``ukf-nl`` of the campaigns;
 :meth:`FaultEKF.from_plant`): the same augmented state and fault model, with the
 transition ``x_{k+1} = f(x_k, u_k)`` of the physical MMP over one sample (the plant's own
 stepper, :class:`sftc.baselines.physical.MMPFilterModel`: four states x_p, v_p, P_h, P_r in
-mm, mm/s, MPa, MPa) and its central-difference Jacobian for the EKF.
+mm, mm/s, MPa, MPa) and, for the EKF, its Jacobian: the tangent of the stepper's
+sub-steps (or central differences, ``MMPFilterModel(jacobian="central")``).
 
 Tuning rule (one rule for every filter, :func:`kalman_tuning`): R from the measurement
 noise and the sensor resolution, ``R = (sigma_v^2 + delta^2 / 12) I``; Q from the
