@@ -6,9 +6,9 @@ that is solved once or twice per design, like the fixed-gamma probes of the gamm
 refinement (:meth:`sftc.UIODesignProblem.solve`), pays that compilation each time.
 :class:`ClarabelDirect` builds the same problem in CLARABEL's standard form in about a
 millisecond instead: every LMI of :mod:`sftc.lmi.theorems` is affine in the decision
-variables, so evaluating it numerically (:func:`sftc.lmi.theorems.numeric_ops`) at zero
-and at each unit vector gives its constant and its coefficient matrices exactly -- the
-very functions that build the cvxpy constraints and the certificate's matrices.
+variables, so evaluating it with numpy (as the certificate does) at zero and at each
+unit vector gives its constant and its coefficient matrices exactly -- the very
+functions that build the cvxpy constraints and the certificate's matrices.
 
 Standard form (CLARABEL): minimise ``c^T x`` subject to ``b - A x`` in a product of
 cones; a constraint ``S(x) >= 0`` (PSD) enters as the scaled upper triangle of ``S``
@@ -34,12 +34,13 @@ The margin of the disk LMI (32) for ``e+ = 0.5 e - L1 e`` and the disk D(0, 0.5)
 ('optimal', 0.25, 0.5)
 """
 
+import operator
 import time
 
 import numpy as np
 
 from .backends import DEFAULT_MAX_ITERS, DEFAULT_TIME_LIMIT, PHASE1_TRACE, _lmis
-from .theorems import numeric_ops
+from .theorems import Ops
 
 __all__ = ["ClarabelDirect", "svec"]
 
@@ -49,6 +50,27 @@ _STATUS = {"Solved": "optimal", "AlmostSolved": "optimal_inaccurate",
            "DualInfeasible": "unbounded", "AlmostDualInfeasible": "unbounded_inaccurate",
            "MaxIterations": "user_limit", "MaxTime": "user_limit"}
 _SQRT2 = np.sqrt(2.0)
+
+
+def _block(rows):
+    """``numpy.block`` for a list of rows of 2-D arrays, without its generality (the
+    standard form evaluates the LMIs once per decision variable)."""
+    if not all(getattr(b, "ndim", 0) == 2 for r in rows for b in r):
+        return np.block(rows)
+    heights = [r[0].shape[0] for r in rows]
+    widths = [b.shape[1] for b in rows[0]]
+    out = np.empty((sum(heights), sum(widths)))
+    i = 0
+    for r, h in zip(rows, heights):
+        j = 0
+        for b, w in zip(r, widths):
+            out[i:i + h, j:j + w] = b
+            j += w
+        i += h
+    return out
+
+
+_OPS = Ops(_block, operator.matmul)
 
 
 def svec(M):
@@ -135,7 +157,7 @@ class ClarabelDirect:
         nb = d.nstates
         lay = self._layout(spec)
         n = lay["n"]
-        ops = numeric_ops()
+        ops = _OPS
 
         def lmis(x):
             P, Q, g, e, _ = self._unpack(x, spec, lay, gamma, epsilon)
