@@ -182,8 +182,11 @@ class MMPPlant:
         The tangent of the stepper's SDIRK2 sub-steps (those it took, halvings
         included): per stage ``dY = (I - g h J_f(Y))^-1 dc`` with ``J_f`` the
         forward-difference Jacobian of the right-hand side at the converged stage, the
-        matrix the stepper's Newton iteration uses; the same in the compiled stepper and
-        the numpy reference (``backend``, as for :func:`sftc.plants.mmp.mmp_step`).
+        matrix the stepper's Newton iteration uses. The compiled stepper and the numpy
+        reference (``backend``, as for :func:`sftc.plants.mmp.mmp_step`) compute the
+        same states (bitwise those of :meth:`step`) and the same Jacobians to the rounding
+        of forward differences (which amplify the backends' few-ulp differences by
+        ``1 / sqrt(eps)``: 1e-7 relative per column, up to 1e-4 at a valve's kink).
 
         Parameters
         ----------

@@ -24,6 +24,12 @@ second. Two implementations that differ in rounding (these two, or numpy on two 
 then differ by up to 1e-8 m and 100 Pa; so does the numpy path against itself for a
 1e-15 relative change of the state.
 
+The tangent of the sub-steps (``step(..., jacobian=True)``, :func:`_sdirk2_tangent`)
+is the reference's too (``_stepping._sdirk2_tangent``); it is made of forward-difference
+Jacobians of f at the converged stages, which amplify the few ulps by which the two
+backends' stages differ by 1 / sqrt(eps): the Jacobians agree to about 1e-7 relative
+per column, 1e-4 where a valve's kink lies within the difference step.
+
 Compilation is lazy (first call) and cached on disk, as in :mod:`sftc._kernels`,
 whose :func:`sftc._kernels.numba_available` decides whether the compiled path exists.
 The helpers are bound to their compiled versions in this module's namespace when the
