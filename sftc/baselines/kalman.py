@@ -47,6 +47,7 @@ filterpy is an optional dependency (the ``ekf`` extra); it is imported when a fi
 built, and its absence raises :class:`sftc.exceptions.BackendUnavailableError`.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -251,9 +252,18 @@ class BatchKalmanState:
         self.live = np.ones(x.shape[0], bool)
 
 
+_EVERY = {}  # N -> arange(N), read-only: the rows of a batch whose runs are all live
+
+
 def _index(rows, N):
     """The rows of :func:`_rows` as an index array (for the compiled kernels)."""
-    return np.arange(N) if isinstance(rows, slice) else rows
+    if not isinstance(rows, slice):
+        return rows
+    idx = _EVERY.get(N)
+    if idx is None:
+        idx = _EVERY[N] = np.arange(N)
+        idx.setflags(write=False)
+    return idx
 
 
 def _rows(live):
@@ -593,15 +603,21 @@ class _AugmentedKalman:
         for good: its estimate is NaN from then on and the other runs go on.
         """
         y = np.asarray(y, float)
-        ok = np.all(np.isfinite(y), axis=1)
         if isinstance(filters, BatchKalmanState):
             st = filters
-            st.live &= ok
+            if math.isfinite(np.add.reduce(y, None)) and st.live.all():
+                # every run live with a finite measurement (a NaN or an infinity makes
+                # the sum NaN or infinite): every row of out is written
+                out = np.empty((st.x.shape[0], self.nstates))
+                self._batch_update(st, slice(None), np.ascontiguousarray(y), out)
+                return out
+            st.live &= np.all(np.isfinite(y), axis=1)
             out = np.full((st.x.shape[0], self.nstates), np.nan)
             rows = _rows(st.live)
             if rows is not None:
                 self._batch_update(st, rows, np.ascontiguousarray(y[rows]), out)
             return out
+        ok = np.all(np.isfinite(y), axis=1)
         out = np.full((len(filters), self.nstates), np.nan)
         for i, f in enumerate(filters):
             if ok[i] and not getattr(f, "frozen", False):
