@@ -39,7 +39,7 @@ PAPER_GAINS = dict(Kp=1.536, Ki=1.32, Kd=0.0015)
 
 _ANTI_WINDUP = ("clamp", "backcalc", None)
 _F64 = np.dtype(float)
-_SUM = np.add.reduce
+_ISFINITE = np.isfinite
 _DERIVATIVE = ("error", "measurement")
 
 
@@ -250,12 +250,12 @@ class PID:
         return None if self._u is None else self._out(self._u)
 
     def _signal(self, name, value):
-        # the per-step path of a batch loop: a float64 array of one value per run whose
-        # sum is finite (so every entry is: a NaN or an infinity makes the sum NaN or
-        # infinite), returned as a copy as below; anything else takes the checks
+        # the per-step path of a batch loop: a finite float64 array of one value per
+        # run, returned as a copy as below; anything else takes the checks (a finite-sum
+        # test would be cheaper but warns on overflow and infinities)
         n = self.n_runs
         if (n is not None and type(value) is np.ndarray and value.dtype == _F64
-                and value.shape == (n,) and math.isfinite(_SUM(value))):
+                and value.shape == (n,) and _ISFINITE(value).all()):
             return value.copy()
         try:
             arr = np.asarray(value, dtype=float)

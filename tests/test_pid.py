@@ -247,7 +247,8 @@ def test_batch_fast_path_checks_and_copies():
             pid.step(np.zeros(3), np.array(bad))
     assert pid.n_steps == 0
     big = np.array([1e308, 1e308, 0.0])  # finite, but its sum overflows: accepted
-    pid.step(np.zeros(3), big)
+    with np.errstate(over="ignore"):  # the control law itself overflows on such values
+        pid.step(np.zeros(3), big)
     ref = PID(1.0, 1.0, 1.0, dt=1.0, n_runs=3, derivative="measurement")
     y = np.array([1.0, 2.0, 3.0])
     ref.step(np.zeros(3), y.copy())
