@@ -14,8 +14,9 @@ and prints / writes (``--json``)
 - ``wall_s``: the best wall time of each campaign (``run_campaign`` only: no report, no
   plots, no cost table);
 - ``ratio_all_vs_none``, ``ratio_linear_vs_none``: the wall-time ratios, the first being
-  issue 13's "whole campaign with all estimators at most 3x the campaign without" (a
-  campaign with k estimators simulates k times as many runs, so k x is the floor);
+  the performance goal "a whole campaign with all estimators at most 3x the campaign
+  without" (a campaign with k estimators simulates k times as many runs, so k x is the
+  floor);
 - ``s_per_run``: wall time / number of runs of each campaign, and
   ``s_per_estimated_run_vs_plant``: the cost of a run with an estimator (all estimators
   but none) over the cost of a run of the plant alone, ``(wall_all - wall_none) /

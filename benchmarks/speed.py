@@ -244,7 +244,7 @@ def main(argv=None):
     # like for like: sftc recording what the hand-written loop records; the two timed
     # alternately, so that a change of the machine's load falls on both
     t_nb = t_sftc2 = float("inf")
-    for _ in range(reps):
+    for _ in range(5 * reps):  # sub-millisecond calls: many alternations for a stable min
         t_nb = min(t_nb, best_of(lambda: run(*argsn), 1)[0])
         t_sftc2 = min(t_sftc2, best_of(lambda: sftc_loop(cfg, sc, record=("position", "shat")),
                                        1)[0])
