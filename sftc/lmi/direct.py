@@ -75,8 +75,9 @@ _OPS = Ops(_block, operator.matmul)
 
 def svec(M):
     """Upper triangle of the symmetric part of ``M`` by columns, off-diagonal entries
-    times sqrt(2) (CLARABEL's ``PSDTriangleConeT`` order; ``svec(A) . svec(B)`` is the
-    trace inner product).
+    times sqrt(2), in the order of CLARABEL's ``PSDTriangleConeT``.
+
+    The dot product of ``svec(A)`` and ``svec(B)`` is the trace inner product of A and B.
 
     Examples
     --------
