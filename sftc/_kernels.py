@@ -199,33 +199,23 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
         rec[0], rec[1], rec[2], rec[3], rec[4], rec[5], rec[6], rec[7], rec[8], rec[9])
     # a row of C that selects one state (one entry 1, the others 0) is read directly:
     # the same number as the product for a finite state, and the measurement is on the
-    # loop's critical path (x -> y -> u -> x)
+    # loop's critical path (x -> y -> u -> x); the same for the residual's rows (Cres =
+    # [C, 0] for the fault residual: fewer dependent operations on y -> xhat -> r -> u)
     csel = np.full(p, -1)
-    for r in range(p):
-        ones = 0
-        zeros = 0
-        for a in range(n):
-            if C[r, a] == 1.0:
-                ones += 1
-                csel[r] = a
-            elif C[r, a] == 0.0:
-                zeros += 1
-        if ones != 1 or zeros != n - 1:
-            csel[r] = -1
-    # the same for the residual's rows (Cres = [C, 0] for the fault residual): fewer
-    # dependent operations on that path (y -> xhat -> r -> alarm -> u)
     rsel = np.full(p, -1)
-    for r in range(p):
-        ones = 0
-        zeros = 0
-        for a in range(nb):
-            if Cres[r, a] == 1.0:
-                ones += 1
-                rsel[r] = a
-            elif Cres[r, a] == 0.0:
-                zeros += 1
-        if ones != 1 or zeros != nb - 1:
-            rsel[r] = -1
+    for M, sel in ((C, csel), (Cres, rsel)):
+        m = M.shape[1]
+        for r in range(p):
+            ones = 0
+            zeros = 0
+            for a in range(m):
+                if M[r, a] == 1.0:
+                    ones += 1
+                    sel[r] = a
+                elif M[r, a] == 0.0:
+                    zeros += 1
+            if ones != 1 or zeros != m - 1:
+                sel[r] = -1
     for i in prange(N):
         iR = i * int(R.shape[0] > 1)  # 0 when broadcast over runs
         iS = i * int(S.shape[0] > 1)

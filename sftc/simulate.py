@@ -554,8 +554,7 @@ def _check_deferred(t, chk=None, arrays=None):
         bad = [v != v for v in row[3:]]
     else:
         if t.size > 1:
-            step = np.subtract(t[1:], t[:-1])
-            _check_steps(t, float(step.min()), float(step.max()), math.isfinite(t[0]))
+            _check_steps(t, *_step_range(t), math.isfinite(t[0]))
         bad = [a is not None and not np.isfinite(a).all() for a in arrays]
     for name, b in zip(_DEFERRED, bad):
         if b:
@@ -1024,6 +1023,15 @@ def _runs(value, inner):
     return 1
 
 
+def _step_range(t):
+    """Smallest and largest step of ``t`` (NaN when a step is): two reductions instead of
+    an elementwise comparison (the simulator's own cost is per sample; this check must
+    not cost as much). Every step must be within 1e-6 dt of the first, and all of t is
+    finite exactly when t[0] and every step are."""
+    step = np.subtract(t[1:], t[:-1])
+    return float(np.minimum.reduce(step)), float(np.maximum.reduce(step))
+
+
 def _check_steps(t, lo, hi, finite):
     """The spacing check of ``timepts`` from its smallest and largest step ``lo``, ``hi``
     (``finite``: t[0] and every step are finite, hence all of t)."""
@@ -1050,12 +1058,7 @@ def _check_timing(timepts, plant, observer, pid, deferred=False):
         if deferred:
             lo = hi = dt
         else:
-            # two reductions instead of an elementwise comparison (the simulator's own
-            # cost is per sample; this check must not cost as much): every step within
-            # 1e-6 dt of the first, and all of t finite exactly when t[0] and every
-            # step are
-            step = np.subtract(t[1:], t[:-1])
-            lo, hi = float(np.minimum.reduce(step)), float(np.maximum.reduce(step))
+            lo, hi = _step_range(t)
         _check_steps(t, lo, hi, math.isfinite(t[0]))
     elif not math.isfinite(t[0]):
         raise ValueError("timepts must be finite; found non-finite values")

@@ -173,12 +173,34 @@ class ClarabelDirect:
                 continue
             x = zero.copy()
             x[j] = 1.0
-            P, _, _, _, _ = self._unpack(x, spec, lay, 0.0 if gamma is not None else None,
-                                         0.0 if epsilon is not None else None)
+            P = self._unpack(x, spec, lay, gamma, epsilon)[0]
             cols.append((j, [M - M_0 for M, M_0 in zip(lmis(x), M0[:-1])] + [P]))
-        # rows: S_i = -M_i(x) - s I >= 0 for the LMIs and S_P = P - s I >= 0, with
+
+        # linear rows b - a x first, in CLARABEL's cone order: = 0 (zero cone), then
+        # >= 0 (nonnegative cone)
+        def unit(k, v=1.0):
+            row = np.zeros(n)
+            row[k] = v
+            return row
+
+        tr = np.zeros(n)
+        r, c = lay["rc"]
+        tr[:lay["nP"]] = (r == c)
+        zero_rows = [(tr, float(nb))] if spec.mode == "margin" else []
+        nonneg = [(unit(lay[name], -1.0), 0.0) for name in ("gamma", "epsilon")
+                  if lay[name] is not None]  # nonneg variables
+        if spec.mode == "margin" and lay["gamma"] is not None:
+            nonneg.append((unit(lay["gamma"]), 1e6))
+        elif spec.mode == "phase1":
+            nonneg += [(tr, PHASE1_TRACE * nb), (unit(lay["t"]), 1.0)]
+        blocks_A, blocks_b, cones = [], [], []
+        for rows, cone in ((zero_rows, cl.ZeroConeT), (nonneg, cl.NonnegativeConeT)):
+            if rows:
+                blocks_A.append(np.array([row for row, _ in rows]))
+                blocks_b.append(np.array([b for _, b in rows]))
+                cones.append(cone(len(rows)))
+        # PSD rows: S_i = -M_i(x) - s I >= 0 for the LMIs and S_P = P - s I >= 0, with
         # s = t (margin, phase1) or delta (design); b - A x = svec(S)
-        blocks_b, blocks_A, cones = [], [], []
         sizes = [M.shape[0] for M in M0]
         for i, size in enumerate(sizes):
             sign = 1.0 if i == len(sizes) - 1 else -1.0  # P enters with +, the LMIs with -
@@ -191,37 +213,6 @@ class ClarabelDirect:
             blocks_b.append(svec(base))
             blocks_A.append(Ai)
             cones.append(cl.PSDTriangleConeT(size))
-        # linear rows, b - a x >= 0 (nonneg) or = 0 (zero cone)
-        lin = []
-        for name in ("gamma", "epsilon"):
-            if lay[name] is not None:  # nonneg variables
-                row = np.zeros(n)
-                row[lay[name]] = -1.0
-                lin.append(("nonneg", row, 0.0))
-        tr = np.zeros(n)
-        r, c = lay["rc"]
-        tr[:lay["nP"]] = (r == c)
-        if spec.mode == "margin":
-            lin.append(("zero", tr, float(nb)))
-            if lay["gamma"] is not None:
-                row = np.zeros(n)
-                row[lay["gamma"]] = 1.0
-                lin.append(("nonneg", row, 1e6))
-        elif spec.mode == "phase1":
-            lin.append(("nonneg", tr, PHASE1_TRACE * nb))
-            row = np.zeros(n)
-            row[lay["t"]] = 1.0
-            lin.append(("nonneg", row, 1.0))
-        for kind in ("zero", "nonneg"):
-            rows = [(row, b) for k, row, b in lin if k == kind]
-            if rows:
-                blocks_A.insert(0 if kind == "zero" else len(blocks_A) - len(sizes),
-                                np.array([row for row, _ in rows]))
-                blocks_b.insert(0 if kind == "zero" else len(blocks_b) - len(sizes),
-                                np.array([b for _, b in rows]))
-                cones.insert(0 if kind == "zero" else len(cones) - len(sizes),
-                             cl.ZeroConeT(len(rows)) if kind == "zero"
-                             else cl.NonnegativeConeT(len(rows)))
         A = sparse.csc_matrix(np.vstack(blocks_A))
         b = np.concatenate(blocks_b)
         q = np.zeros(n)
