@@ -84,9 +84,10 @@ def specialized(name, parallel=False, **dims):
     sizes) and, for ``rec=`` (a tuple of flags), a fixed set of recorded outputs (no
     branch per output and step). The source is generated into :func:`cache_dir` so that numba's on-disk cache
     works; falls back to the generic kernel when that directory is not writable."""
-    key = (name, parallel) + tuple(sorted(dims.items()))
-    if key in _COMPILED:
-        return _COMPILED[key]
+    key = (name, parallel, *dims.items())  # per call site's keyword order: no sort per call
+    fn = _COMPILED.get(key)
+    if fn is not None:
+        return fn
     import hashlib
     import importlib.util
     import inspect
@@ -167,8 +168,9 @@ def _uio_record(SA, L1, Cb, SB, L, Yeff, U, z0, Z):
 
 
 def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp, Ki, Kd, dt,
-                        has_limits, lo, hi, R, S, Dist, V, X0, Z0, mask, fb, u_op, pidx, rec,
-                        pos, meas, comp, fbk, xh, sh, res, alarm, ctrl, states, t, chk):
+                        has_limits, lo, hi, R, S, Dist, V, X0, Z0, z_exact, mask, fb, u_op,
+                        pidx, rec, pos, meas, comp, fbk, xh, sh, res, alarm, ctrl, states, t,
+                        chk):
     """Linear plant + linear UIO + compensation (56) + PID, runs in parallel.
 
     Same arithmetic as the numpy loop of :func:`sftc.simulate.simulate_closed_loop`
@@ -177,7 +179,10 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
     Inputs ``R``, ``S``, ``Dist``, ``V`` may have a leading run axis of length 1
     (broadcast to every run); ``V`` with a time axis of length 1 means no noise.
     ``rec`` flags which outputs are recorded, in the order of the output arrays; an
-    output that is not recorded may be a dummy array.
+    output that is not recorded may be a dummy array. ``z_exact``: the observer starts
+    at the true state and zero fault (``observer_initial="exact"``), ``z_0 = [x_0; 0] -
+    H y_0`` from the first measurement, computed here (``Z0`` is then not read);
+    otherwise ``Z0`` holds ``z_0``.
 
     The input checks that cost a pass over every sample are made here, beside the
     arithmetic (the loop is latency-bound on x -> y -> u -> x, so they are nearly
@@ -232,8 +237,9 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
         yc = np.empty(p)
         for a in range(n):
             x[a] = X0[i, a]
-        for a in range(nb):
-            z[a] = Z0[i, a]
+        if not z_exact:
+            for a in range(nb):
+                z[a] = Z0[i, a]
         I = 0.0
         e_prev = 0.0
         t_lo = np.inf
@@ -272,6 +278,12 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                 y[r] = acc
                 if r == fb:
                     yfb = acc
+            if k == 0 and z_exact:  # z_0 = xbar_0 - H y_0, UnknownInputObserver.batch_start
+                for a in range(nb):
+                    acc = 0.0
+                    for r in range(p):
+                        acc += H[a, r] * y[r]
+                    z[a] = (x[a] if a < nm else 0.0) - acc
             # 2. estimate (19)
             for a in range(nb):
                 acc = z[a]

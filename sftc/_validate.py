@@ -4,6 +4,7 @@ Every check raises at the boundary with a message that names the argument and gi
 expected and the found value, so nothing fails later with a bare numpy traceback.
 """
 
+import math
 import numbers
 
 import numpy as np
@@ -16,22 +17,26 @@ def as_matrix(name, value, shape=None, *, allow_empty=False):
     accepted as a column when ``shape[1] == 1``, as a row when ``shape[0] == 1``, and as
     a column otherwise when the row count matches.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(
-            f"{name} must be a real matrix (array-like of numbers); "
-            f"found {type(value).__name__}"
-        ) from None
-    if arr.ndim == 0:
-        arr = arr.reshape(1, 1)
-    elif arr.ndim == 1:
-        if shape is not None and shape[0] == 1 and shape[1] != 1:
-            arr = arr.reshape(1, -1)
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        arr = value  # the common case, without asarray's dispatch
+    else:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"{name} must be a real matrix (array-like of numbers); "
+                f"found {type(value).__name__}"
+            ) from None
+    if arr.ndim != 2:
+        if arr.ndim == 0:
+            arr = arr.reshape(1, 1)
+        elif arr.ndim == 1:
+            if shape is not None and shape[0] == 1 and shape[1] != 1:
+                arr = arr.reshape(1, -1)
+            else:
+                arr = arr.reshape(-1, 1)
         else:
-            arr = arr.reshape(-1, 1)
-    elif arr.ndim != 2:
-        raise ValueError(f"{name} must be 2-D; found an array with {arr.ndim} dimensions")
+            raise ValueError(f"{name} must be 2-D; found an array with {arr.ndim} dimensions")
     if shape is not None:
         exp = tuple("any" if s is None else s for s in shape)
         for found, want in zip(arr.shape, shape):
@@ -42,7 +47,7 @@ def as_matrix(name, value, shape=None, *, allow_empty=False):
                 )
     if arr.size == 0 and not allow_empty:
         raise ValueError(f"{name} is empty; found shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(
             f"{name} must have finite entries; found {arr[tuple(bad)]} at index "
@@ -85,7 +90,7 @@ def positive_scalar(name, value, *, allow_zero=False, allow_none=False):
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be a real number; found {type(value).__name__}")
     value = float(value)
-    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         want = "non-negative" if allow_zero else "positive"
         raise ValueError(f"{name} must be a finite {want} number; found {value}")
     return value

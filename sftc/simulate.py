@@ -551,6 +551,8 @@ def _check_deferred(t, chk=None, arrays=None):
                np.concatenate([chk[0, :3], chk[:, 3:].sum(axis=0)])).tolist()
         if t.size > 1:
             _check_steps(t, row[0], row[1], row[2] == row[2])
+        if row[3] + row[4] + row[5] + row[6] == 0.0:  # the common case: all finite
+            return
         bad = [v != v for v in row[3:]]
     else:
         if t.size > 1:
@@ -900,12 +902,15 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     y_op = np.asarray(getattr(plant, "y_op", np.zeros(p)), float)
     u_op = float(getattr(plant, "u_op", 0.0))
     m_plant = int(getattr(plant, "ninputs", 1))
-    y_next = measure(X, 0)
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; found {backend!r}")
     fast = backend != "numpy" and sensor_fault is None and _fast_supported(plant, observer,
                                                                            ctrl)
     compiled = fast and _kernels.numba_available()
+    # the compiled loop measures y_0 itself, and from it sets z_0 for observer_initial=
+    # "exact" (the default); the numpy loop and the other initial states need it here
+    z_exact = compiled and isinstance(observer_initial, str) and observer_initial == "exact"
+    y_next = None if z_exact else measure(X, 0)
     if deferred and not compiled:
         _check_deferred(timepts, arrays=(R, None if fault is None else S,
                                          None if disturbance is None else Dist,
@@ -937,36 +942,43 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
                 y_obs = y_obs - np.reshape(d_at(k), (N, -1))[:, :m_obs - 1] @ D_ext.T
             return y_obs
 
-        y0 = obs_y(y_next, 0)
-        if isinstance(observer_initial, str):
-            if observer_initial == "exact":
-                xbar0 = np.zeros((N, nm + qo))
-                xbar0[:, :nm] = _model_state(plant, X, observer)
-            elif observer_initial == "zero":
-                xbar0 = y0 @ np.asarray(getattr(observer, "H", np.zeros((nm + qo, p)))).T
-            else:
-                raise ValueError("observer_initial must be 'exact', 'zero' or an array; "
-                                 f"found {observer_initial!r}")
+        if z_exact:
+            Z = None  # z_0 is set by the compiled loop (_run_compiled)
         else:
-            xbar0 = np.array(np.broadcast_to(np.asarray(observer_initial, float), (N, nm + qo)))
-        Z = observer.batch_start(N, xbar0, y0)
+            y0 = obs_y(y_next, 0)
+            if isinstance(observer_initial, str):
+                if observer_initial == "exact":
+                    xbar0 = np.zeros((N, nm + qo))
+                    xbar0[:, :nm] = _model_state(plant, X, observer)
+                elif observer_initial == "zero":
+                    xbar0 = y0 @ np.asarray(getattr(observer, "H", np.zeros((nm + qo, p)))).T
+                else:
+                    raise ValueError("observer_initial must be 'exact', 'zero' or an array; "
+                                     f"found {observer_initial!r}")
+            else:
+                xbar0 = np.array(np.broadcast_to(np.asarray(observer_initial, float),
+                                                 (N, nm + qo)))
+            Z = observer.batch_start(N, xbar0, y0)
     else:
         nm, qo = 0, 0
 
-    keep = _check_record(record)
+    keep, rec = _check_record(record)
     shapes = dict(position=(N, T), measured=(N, p, T), compensated=(N, p, T),
                   feedback=(N, T), xhat=(N, nm, T), shat=(N, qo, T), residual=(N, p, T),
                   alarm=(N, T), control=(N, T), states=(N, n, T))
-    out = {}
-    for name, shape in shapes.items():
-        if name not in keep and compiled:  # a dummy: the kernel does not write it
-            out[name] = _dummy(len(shape), name == "alarm")
-        elif name == "alarm":
-            out[name] = np.zeros(shape, bool)
-        elif name in ("xhat", "shat", "residual") and not compiled:
-            out[name] = np.full(shape, np.nan)  # NaN without an observer
-        else:
-            out[name] = np.empty(shape)
+    if compiled:  # the kernel writes every entry of a recorded output, none of a dummy
+        out = _dummies()
+        for name in keep:
+            out[name] = np.empty(shapes[name], bool if name == "alarm" else float)
+    else:
+        out = {}
+        for name, shape in shapes.items():
+            if name == "alarm":
+                out[name] = np.zeros(shape, bool)
+            elif name in ("xhat", "shat", "residual"):
+                out[name] = np.full(shape, np.nan)  # NaN without an observer
+            else:
+                out[name] = np.empty(shape)
     if backend == "numba" and not fast:
         raise ValueError("backend='numba' needs a single-input LinearPlant with at most one "
                          "disturbance channel, a linear UnknownInputObserver, a PID with "
@@ -974,7 +986,7 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     if compiled:
         Dist_k = Dist if nd == 1 else np.zeros((1, T))
         chk = _run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist_k, V, X,
-                            Z, sftc_mask, feedback, Fs, u_op, out, keep, noise is None,
+                            Z, sftc_mask, feedback, Fs, u_op, out, rec, noise is None,
                             timepts)
         _check_deferred(timepts, chk)
         return _signals(timepts, R, S, out, keep)
@@ -1141,18 +1153,34 @@ def _check_observer(observer, plant, X, p, m_plant):
 
 RECORDABLE = ("position", "measured", "compensated", "feedback", "xhat", "shat", "residual",
               "alarm", "control", "states")
+_RUN_BY_TIME = ("position", "feedback", "alarm", "control")  # (N, T); the others (N, ., T)
+
+
+_RECORDS = {}
 
 
 def _check_record(record):
-    if record is None:
-        return set(RECORDABLE)
-    if isinstance(record, str):
-        record = (record,)
-    bad = [r for r in record if r not in RECORDABLE]
+    """The recorded signals: their names (a frozenset) and, for the compiled loop, one
+    flag per name of ``RECORDABLE`` (a tuple and its array). Cached per ``record``: the
+    check runs once per distinct value, not once per call."""
+    try:
+        return _RECORDS[record]
+    except (KeyError, TypeError):  # TypeError: a list, not hashable
+        pass
+    names = RECORDABLE if record is None else (record,) if isinstance(record, str) \
+        else tuple(record)
+    bad = [r for r in names if r not in RECORDABLE]
     if bad:
         raise ValueError(f"record must name signals among {', '.join(RECORDABLE)}; "
                          f"found {', '.join(map(repr, bad))}")
-    return set(record)
+    keep = frozenset(names)
+    flags = tuple(name in keep for name in RECORDABLE)
+    arr = np.array(flags)
+    arr.setflags(write=False)  # shared by every call with this record
+    out = keep, (flags, arr)
+    if isinstance(record, (tuple, str, type(None))) and len(_RECORDS) < 64:
+        _RECORDS[record] = out
+    return out
 
 
 def _signals(timepts, R, S, out, keep):
@@ -1163,13 +1191,16 @@ def _signals(timepts, R, S, out, keep):
 _DUMMIES = {}
 
 
-def _dummy(ndim, boolean):
-    """A shared 1 x ... x 1 array in place of an output the compiled loop does not record
-    (it is never written: the recorded outputs are constants of the compiled kernel)."""
-    key = (ndim, boolean)
-    if key not in _DUMMIES:
-        _DUMMIES[key] = np.empty((1,) * ndim, bool if boolean else float)
-    return _DUMMIES[key]
+def _dummies():
+    """Every output of the compiled loop as a dummy (a new dict of shared 1 x ... x 1
+    arrays): the recorded ones are then replaced; the others are never written (the
+    recorded outputs are constants of the compiled kernel)."""
+    if not _DUMMIES:
+        shared = {(nd, b): np.empty((1,) * nd, bool if b else float)
+                  for nd in (2, 3) for b in (False, True)}
+        _DUMMIES.update({name: shared[(2 if name in _RUN_BY_TIME else 3, name == "alarm")]
+                         for name in RECORDABLE})
+    return dict(_DUMMIES)
 
 
 def _lead(arr):
@@ -1199,20 +1230,25 @@ def _uio_class():
 
 
 def _run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z, mask,
-                  feedback, Fs, u_op, out, keep, no_noise, t):
-    """Run the compiled loop; returns its input checks (``chk`` of the kernel)."""
-    rec = tuple(name in keep for name in RECORDABLE)
+                  feedback, Fs, u_op, out, rec, no_noise, t):
+    """Run the compiled loop; returns its input checks (``chk`` of the kernel).
+
+    ``rec``: the recorded outputs' flags (tuple, array) of :func:`_check_record`; ``Z``:
+    the observer's initial states, or None for the kernel's own ``z_0`` of
+    ``observer_initial="exact"``."""
+    rec, rec_flags = rec
     _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
     # threads pay off only with several runs per thread
     kernel = _kernels.specialized(
         "closed_loop_linear", parallel=len(X) >= 8, n=plant.nstates, p=plant.noutputs,
         q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults, rec=rec)
     nb, nm = observer.nstates, observer.nplant
-    C = np.asarray(observer.plant_C, float)
     # the residual's prediction matrix on [xhat; shat]: C_bar = [C, Fs] for (55), [C, 0]
     # for the fault residual (SensorFaultCompensator.residual)
-    Cres = np.concatenate([C, Fo if residual == "paper" else np.zeros((C.shape[0], nb - nm))],
-                          axis=1)
+    Cres = np.zeros((Fo.shape[0], nb))
+    Cres[:, :nm] = observer.plant_C
+    if residual == "paper":
+        Cres[:, nm:] = Fo
     lo, hi = ctrl.output_limits if ctrl.output_limits is not None else (0.0, 0.0)
     c = np.ascontiguousarray
     W = plant._W if plant.ndisturbances else np.zeros((plant.nstates, 1))
@@ -1224,8 +1260,8 @@ def _run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z,
            ctrl.output_limits is not None, float(lo), float(hi),
            _lead(R), _lead(S), _lead(Dist),
            V if no_noise else _lead(V),
-           c(X), c(Z), c(mask), int(feedback), float(u_op), int(plant.position_index),
-           np.array(rec),
+           c(X), np.empty((1, 1)) if Z is None else c(Z), Z is None, c(mask), int(feedback),
+           float(u_op), int(plant.position_index), rec_flags,
            out["position"], out["measured"], out["compensated"], out["feedback"],
            out["xhat"], out["shat"], out["residual"], out["alarm"], out["control"],
            out["states"], t, chk)

@@ -88,6 +88,33 @@ def test_random_systems_fast_equals_reference(seed):
     _assert_same(ref, simulate_closed_loop(plant, obs, gains, backend="numba", **kw))
 
 
+@pytest.mark.parametrize("N", [3, 9])  # 9 >= 8: the parallel kernel
+def test_exact_observer_start_made_inside_the_compiled_loop(N):
+    """With observer_initial="exact" the compiled loop sets z_0 = [x_0; 0] - H y_0 from
+    its own first measurement, fault and noise included: the first estimate is then the
+    true state and zero fault in every run, as on the numpy path."""
+    pytest.importorskip("numba")
+    sys, Fs, obs, rng = _random_loop(5)
+    T = 400
+    t = np.arange(T) * 0.01
+    x0 = rng.standard_normal((N, sys.nstates))
+    kw = dict(timepts=t, reference=np.cos(t), Fs=Fs,
+              fault=0.3 + rng.standard_normal((N, 1, T)).cumsum(-1) * 0.01,  # s_0 != 0
+              noise=0.01 * rng.standard_normal((N, 2, T)), initial_state=x0,
+              sftc=True, threshold=0.02)
+    plant = LinearPlant(sys)
+    gains = dict(Kp=0.5, Ki=0.2, Kd=0.001)
+    ref = simulate_closed_loop(plant, obs, gains, backend="numpy", **kw)
+    fast = simulate_closed_loop(plant, obs, gains, backend="numba", **kw)
+    np.testing.assert_allclose(fast.xhat[:, :, 0], x0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.shat[:, :, 0], 0.0, rtol=0, atol=1e-12)
+    _assert_same(ref, fast)
+    # the same start given as an array: the observer's own batch_start, not the kernel's
+    given = np.hstack([x0, np.zeros((N, 1))])
+    _assert_same(fast, simulate_closed_loop(plant, obs, gains, backend="numba",
+                                            observer_initial=given, **kw))
+
+
 def test_estimate_fast_equals_reference():
     pytest.importorskip("numba")
     sys, Fs, obs, rng = _random_loop(11)
