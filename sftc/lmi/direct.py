@@ -34,6 +34,7 @@ The margin of the disk LMI (32) for ``e+ = 0.5 e - L1 e`` and the disk D(0, 0.5)
 ('optimal', 0.25, 0.5)
 """
 
+import functools
 import operator
 import time
 
@@ -78,6 +79,7 @@ def svec(M):
     times sqrt(2), in the order of CLARABEL's ``PSDTriangleConeT``.
 
     The dot product of ``svec(A)`` and ``svec(B)`` is the trace inner product of A and B.
+    A stack of matrices (..., n, n) gives one svec per matrix (..., n (n + 1) / 2).
 
     Examples
     --------
@@ -85,12 +87,21 @@ def svec(M):
     [1.0, 2.8284, 3.0]
     """
     M = np.asarray(M, float)
-    n = M.shape[0]
+    r, c, w = _svec_index(M.shape[-1])
+    S = (M + np.swapaxes(M, -1, -2)) / 2
+    return w * S[..., r, c]
+
+
+@functools.lru_cache(maxsize=None)
+def _svec_index(n):
+    """Rows, columns and weights of :func:`svec` for an n x n matrix (made once per n:
+    the standard form takes the svec of one coefficient matrix per variable and LMI)."""
     r, c = np.triu_indices(n)
     order = np.lexsort((r, c))  # by column, then row
-    r, c = r[order], c[order]
-    S = (M + M.T) / 2
-    return np.where(r == c, 1.0, _SQRT2) * S[r, c]
+    out = r[order], c[order], np.where(r[order] == c[order], 1.0, _SQRT2)
+    for a in out:
+        a.setflags(write=False)  # shared by every call
+    return out
 
 
 class ClarabelDirect:
@@ -206,8 +217,8 @@ class ClarabelDirect:
             sign = 1.0 if i == len(sizes) - 1 else -1.0  # P enters with +, the LMIs with -
             base = sign * M0[i] - (0.0 if lay["t"] is not None else delta) * np.eye(size)
             Ai = np.zeros((size * (size + 1) // 2, n))
-            for j, mats in cols:
-                Ai[:, j] = -sign * svec(mats[i])
+            # one svec of the stacked coefficient matrices of every variable
+            Ai[:, [j for j, _ in cols]] = -sign * svec(np.array([m[i] for _, m in cols])).T
             if lay["t"] is not None:
                 Ai[:, lay["t"]] = svec(np.eye(size))
             blocks_b.append(svec(base))
