@@ -105,6 +105,18 @@ def _lmis(spec, P, Q, gamma, epsilon, center, radius_sq, ops):
     return mats
 
 
+_CVXPY_SOLVERS = []
+
+
+def _cvxpy_solvers(cp):
+    """``cvxpy.installed_solvers()``, asked once per process: it tries to import every
+    solver cvxpy knows (about 30, most of them absent), which costs more than a
+    millisecond per call, and a design builds a back-end each time."""
+    if not _CVXPY_SOLVERS:
+        _CVXPY_SOLVERS.extend(cp.installed_solvers())
+    return _CVXPY_SOLVERS
+
+
 class CvxpyBackend:
     """cvxpy back-end with a cache of compiled (DPP) problems.
 
@@ -129,7 +141,7 @@ class CvxpyBackend:
 
         self.cp = cp
         self.solver = solver or "CLARABEL"
-        if self.solver not in cp.installed_solvers():
+        if self.solver not in _cvxpy_solvers(cp):
             extra = {"SCS": "scs", "CVXOPT": "cvxopt"}.get(self.solver, "all")
             raise BackendUnavailableError(
                 f"solver {self.solver!r} is not installed for cvxpy; install it with: "
