@@ -59,7 +59,9 @@ def test_to_iosystem_in_interconnect(obs, two_sensor_sys):
     est = obs.to_iosystem(name="uio")
     # signals connect by name: plant.y[k] -> uio.y[k], the input u[0] feeds both
     sysc = ct.interconnect([plant, est], inplist=["u[0]", "s"],
-                           outlist=["uio.shat[0]", "uio.xhat[0]", "plant.y[1]"])
+                           outlist=["uio.shat[0]", "uio.xhat[0]", "plant.y[1]"],
+                           ignore_outputs=["uio.xhat[1]", "uio.xhat[2]", "uio.yhat[0]",
+                                           "uio.yhat[1]", "uio.r[0]", "uio.r[1]"])
     assert sysc.noutputs == 3
     s = np.where(t > 0.1, 0.3, 0.0)
     resp = ct.input_output_response(sysc, t, np.vstack([np.sin(5 * t), s]),
