@@ -956,8 +956,20 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
                     raise ValueError("observer_initial must be 'exact', 'zero' or an array; "
                                      f"found {observer_initial!r}")
             else:
-                xbar0 = np.array(np.broadcast_to(np.asarray(observer_initial, float),
-                                                 (N, nm + qo)))
+                want = nm + qo
+                try:
+                    xbar0 = np.array(np.broadcast_to(np.asarray(observer_initial, float),
+                                                     (N, want)))
+                except (TypeError, ValueError):
+                    raise ValueError(
+                        "observer_initial must be 'exact', 'zero' or the first estimate "
+                        f"[x; s] of shape ({want},) or ({N}, {want}); found "
+                        + (f"shape {np.shape(observer_initial)}"
+                           if np.asarray(observer_initial).dtype.kind in "biuf"
+                           else repr(observer_initial))) from None
+                if not np.isfinite(xbar0).all():
+                    raise ValueError("observer_initial must be finite; found non-finite "
+                                     "values")
             Z = observer.batch_start(N, xbar0, y0)
     else:
         nm, qo = 0, 0

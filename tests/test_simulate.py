@@ -69,6 +69,23 @@ def test_bad_signals_rejected(dual):
     with pytest.raises(ValueError, match="Fs must have 2 rows"):
         simulate_closed_loop(plant, obs, PAPER_GAINS, timepts=t, reference=1.0,
                              fault=np.zeros(10), Fs=[[1.0]], threshold=0.05)
+    # the observer's first estimate [x; s] (4 entries), per run or for every run
+    kw = dict(timepts=t, reference=1.0, Fs=TWO_SENSOR_FS, threshold=0.05)
+    with pytest.raises(ValueError, match=r"observer_initial must be .* of shape \(4,\) or "
+                                         r"\(1, 4\); found shape \(3,\)"):
+        simulate_closed_loop(plant, obs, PAPER_GAINS, observer_initial=np.zeros(3), **kw)
+    with pytest.raises(ValueError, match=r"found shape \(2, 4\)"):
+        simulate_closed_loop(plant, obs, PAPER_GAINS, observer_initial=np.zeros((2, 4)), **kw)
+    with pytest.raises(ValueError, match=r"found \['a', 'b'\]"):
+        simulate_closed_loop(plant, obs, PAPER_GAINS, observer_initial=["a", "b"], **kw)
+    with pytest.raises(ValueError, match="observer_initial must be finite"):
+        simulate_closed_loop(plant, obs, PAPER_GAINS, observer_initial=[np.nan, 0, 0, 0],
+                             **kw)
+    for backend in ("numpy", "auto"):  # a valid one is taken as it is
+        sig = simulate_closed_loop(plant, obs, PAPER_GAINS, observer_initial=[1, 0, 0, 0.5],
+                                   backend=backend, **kw)
+        np.testing.assert_allclose(sig.xhat[0, :, 0], [1, 0, 0], atol=1e-12)
+        np.testing.assert_allclose(sig.shat[0, :, 0], [0.5], atol=1e-12)
 
 
 # --------------------------------------------------------------------------- sensor_fault hook
