@@ -513,8 +513,12 @@ def as_plant(plant, Dd=None):
 def _batch(name, value, N, T, inner=None, finite=True):
     """Broadcast ``value`` to shape (N, T) or (N, inner, T); ``finite=False`` leaves the
     finiteness check to the compiled loop (:func:`_check_deferred`)."""
-    arr = np.asarray(value, dtype=float)
     want = (N, T) if inner is None else (N, inner, T)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of numbers broadcasting to shape {want} "
+                         f"([run, (channel,) time]); found {_found(value)}") from None
     try:
         if inner is None:
             if arr.ndim == 1:
@@ -817,7 +821,12 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
 
     N = max(_runs(reference, None), _runs(fault, q), _runs(noise, p),
             _runs(disturbance, None if nd == 1 else nd), int(getattr(sensor_fault, "N", 1)))
-    sftc_mask = np.asarray(sftc, dtype=bool)
+    sftc_mask = np.asarray(sftc)
+    if sftc_mask.dtype != bool:  # a string is truthy: "off" must not switch it on
+        if sftc_mask.dtype.kind not in "iu" or not np.isin(sftc_mask, (0, 1)).all():
+            raise ValueError("sftc must be a bool or an array of bool (compensation on or "
+                             f"off per run); found {sftc!r}")
+        sftc_mask = sftc_mask.astype(bool)
     if sftc_mask.ndim == 0:
         sftc_mask = sftc_mask.reshape(1)
     if sftc_mask.ndim != 1:
@@ -859,9 +868,11 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         try:
             X = np.empty((N, n))
             X[...] = np.asarray(initial_state, float)  # broadcasts as np.broadcast_to
-        except ValueError:
-            raise ValueError(f"initial_state must have shape ({n},) or ({N}, {n}); found "
-                             f"{np.shape(initial_state)}") from None
+        except (TypeError, ValueError):
+            raise ValueError(f"initial_state must be an array of numbers of shape ({n},) or "
+                             f"({N}, {n}); found {_found(initial_state)}") from None
+        if not np.isfinite(X).all():
+            raise ValueError("initial_state must be finite; found non-finite values")
     timed = isinstance(plant, NonlinearPlant)
     feed = timed or (isinstance(plant, LinearPlant) and plant.feedthrough)
 
@@ -964,9 +975,7 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
                     raise ValueError(
                         "observer_initial must be 'exact', 'zero' or the first estimate "
                         f"[x; s] of shape ({want},) or ({N}, {want}); found "
-                        + (f"shape {np.shape(observer_initial)}"
-                           if np.asarray(observer_initial).dtype.kind in "biuf"
-                           else repr(observer_initial))) from None
+                        + _found(observer_initial)) from None
                 if not np.isfinite(xbar0).all():
                     raise ValueError("observer_initial must be finite; found non-finite "
                                      "values")
@@ -1035,11 +1044,26 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     return _signals(timepts, R, S, out, keep)
 
 
+def _found(value):
+    """What a bad array argument was, for an error message: its shape when it holds
+    numbers, else the value itself (shortened)."""
+    try:
+        if np.asarray(value).dtype.kind in "biuf":
+            return f"shape {np.shape(value)}"
+    except (TypeError, ValueError):  # ragged nested sequences
+        pass
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _runs(value, inner):
     """The run count a signal implies (1 when it has no run axis)."""
     if value is None:
         return 1
-    nd = np.ndim(value)
+    try:
+        nd = np.ndim(value)
+    except ValueError:  # a ragged sequence: _batch refuses it, naming the argument
+        return 1
     if nd == 3:
         return int(np.shape(value)[0])
     if nd == 2 and (inner is None or np.shape(value)[0] != inner):

@@ -69,6 +69,21 @@ def test_bad_signals_rejected(dual):
     with pytest.raises(ValueError, match="Fs must have 2 rows"):
         simulate_closed_loop(plant, obs, PAPER_GAINS, timepts=t, reference=1.0,
                              fault=np.zeros(10), Fs=[[1.0]], threshold=0.05)
+    with pytest.raises(ValueError, match=r"reference must be an array of numbers .*; found "
+                                         r"\[\[1, 2\], \[3\]\]"):
+        simulate_closed_loop(plant, obs, PAPER_GAINS, timepts=t, reference=[[1, 2], [3]],
+                             Fs=TWO_SENSOR_FS, threshold=0.05)
+    with pytest.raises(ValueError, match=r"disturbance must be an array of numbers .*; found 'x'"):
+        simulate_closed_loop(LinearPlant(sys, Dd=[[0], [0], [1.0]]), obs, PAPER_GAINS,
+                             timepts=t, reference=1.0, disturbance="x", Fs=TWO_SENSOR_FS,
+                             threshold=0.05)
+    with pytest.raises(ValueError, match="initial_state must be finite"):
+        simulate_closed_loop(plant, obs, PAPER_GAINS, timepts=t, reference=1.0,
+                             initial_state=[np.nan, 0, 0], Fs=TWO_SENSOR_FS, threshold=0.05)
+    for bad in ("off", 2, [True, 0.5]):  # a string is truthy; 2 and 0.5 are not on/off
+        with pytest.raises(ValueError, match="sftc must be a bool or an array of bool"):
+            simulate_closed_loop(plant, obs, PAPER_GAINS, timepts=t, reference=1.0,
+                                 sftc=bad, Fs=TWO_SENSOR_FS, threshold=0.05)
     # the observer's first estimate [x; s] (4 entries), per run or for every run
     kw = dict(timepts=t, reference=1.0, Fs=TWO_SENSOR_FS, threshold=0.05)
     with pytest.raises(ValueError, match=r"observer_initial must be .* of shape \(4,\) or "
