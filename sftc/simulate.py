@@ -705,7 +705,9 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         ``"exact"``: the observer starts at the true (model) state and zero fault, as in
         the paper's simulation (the model state is ``observer.model_state(x_0)`` when
         the estimator has such a map, ``plant.model_state(x_0)`` otherwise);
-        ``"zero"``: ``z_0 = 0``; or ``z_0`` itself.
+        ``"zero"``: ``z_0 = 0``; or the first estimate ``[xhat_0; shat_0]`` itself,
+        shape (n + q,) or (N, n + q) (then ``z_0 = xbar_0 - H y_0``, as in
+        ``batch_start``).
     Dd : array_like, optional
         Disturbance matrix n x nd of a ``StateSpace`` plant (as in
         :func:`sftc.design_uio`).
@@ -825,7 +827,7 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     if sftc_mask.dtype != bool:  # a string is truthy: "off" must not switch it on
         if sftc_mask.dtype.kind not in "iu" or not np.isin(sftc_mask, (0, 1)).all():
             raise ValueError("sftc must be a bool or an array of bool (compensation on or "
-                             f"off per run); found {sftc!r}")
+                             f"off per run); found {_brief(sftc)}")
         sftc_mask = sftc_mask.astype(bool)
     if sftc_mask.ndim == 0:
         sftc_mask = sftc_mask.reshape(1)
@@ -1052,6 +1054,11 @@ def _found(value):
             return f"shape {np.shape(value)}"
     except (TypeError, ValueError):  # ragged nested sequences
         pass
+    return _brief(value)
+
+
+def _brief(value):
+    """``repr(value)``, shortened to 60 characters for an error message."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
