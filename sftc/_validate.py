@@ -110,3 +110,14 @@ def check_choice(name, value, allowed):
             f"{name} must be one of {', '.join(map(repr, allowed))}; found {value!r}"
         )
     return value
+
+
+def check_name(name, arg="name", allow_none=True):
+    """Raise ``TypeError`` unless ``name`` is a str (or None where allowed): a system's
+    name, which python-control would otherwise refuse with a regular-expression error."""
+    if name is None and allow_none:
+        return name
+    if not isinstance(name, str):
+        raise TypeError(f"{arg} must be a str{' or None' if allow_none else ''}; found "
+                        f"{type(name).__name__}")
+    return name

@@ -20,7 +20,7 @@ The compensation (56) is :math:`y_{c,k} = y_k - F_s\\hat s_k`, switched on while
 
 import numpy as np
 
-from ._validate import as_matrix, check_choice, positive_scalar
+from ._validate import as_matrix, check_choice, check_name, positive_scalar
 
 __all__ = ["SensorFaultCompensator"]
 
@@ -125,6 +125,7 @@ class SensorFaultCompensator:
         """
         import control as ct
 
+        check_name(name, allow_none=False)
         p, nb = self.C.shape[0], self.Cbar.shape[1]
         n, q = self.n, nb - self.n
 

@@ -20,7 +20,8 @@ import numpy as np
 _F64 = np.dtype(float)
 
 from . import _kernels
-from ._validate import as_matrix, as_vector, check_choice
+from .descriptor import DescriptorSystem
+from ._validate import as_matrix, as_vector, check_choice, check_name
 
 __all__ = ["UnknownInputObserver", "LipschitzUIO"]
 
@@ -97,6 +98,9 @@ class UnknownInputObserver:
 
     def __init__(self, descriptor, L1, H, *, P=None, gamma=None, certificate=None,
                  nan_policy="raise", name=None):
+        if not isinstance(descriptor, DescriptorSystem):
+            raise TypeError("descriptor must be an sftc.DescriptorSystem (sftc.augment(sys, "
+                            f"Fs)); found {type(descriptor).__name__}")
         self.descriptor = aug = descriptor
         nb, p = aug.nstates, aug.noutputs
         self.L1 = as_matrix("L1", L1, (nb, p))
@@ -111,7 +115,7 @@ class UnknownInputObserver:
         self.gamma = gamma
         self.certificate = certificate
         self.nan_policy = check_choice("nan_policy", nan_policy, ("raise", "hold"))
-        self.name = name or "uio"
+        self.name = check_name(name) or "uio"
         self.dt = aug.dt
         self.reset()
 
@@ -279,7 +283,13 @@ class UnknownInputObserver:
         array([[1. , 0.2],
                [0.5, 0. ]])
         """
-        return np.asarray(xbar0, float) - np.asarray(y0, float) @ self.H.T
+        nz, p = self.H.shape
+        xbar0 = np.asarray(xbar0, float)
+        y0 = np.asarray(y0, float)
+        if xbar0.shape != (N, nz) or y0.shape != (N, p):
+            raise ValueError(f"batch_start needs xbar0 of shape ({N}, {nz}) and y0 of shape "
+                             f"({N}, {p}); found {xbar0.shape} and {y0.shape}")
+        return xbar0 - y0 @ self.H.T
 
     def batch_correct(self, Z, y):
         """Estimates ``xhat_k = z_k + H y_k`` (19) for a batch, shape (N, n+q).
@@ -360,7 +370,12 @@ class UnknownInputObserver:
 
     def _check_y(self, y):
         p = self.noutputs
-        y = np.asarray(y, dtype=float).reshape(-1) if np.ndim(y) <= 1 else np.asarray(y)
+        try:
+            y = np.asarray(y, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"y must be a real vector of length {p} (measurements); found "
+                            f"{type(y).__name__}") from None
+        y = y.reshape(-1) if y.ndim <= 1 else y
         if y.shape != (p,):
             raise ValueError(f"y must be a vector of length {p} (measurements); "
                              f"found shape {np.shape(y)}")
@@ -604,6 +619,7 @@ class UnknownInputObserver:
         """
         import control as ct
 
+        check_name(name)
         aug = self.descriptor
         nb, p, m = self.nstates, self.noutputs, self.ninputs
         C, D, H = aug.C, aug.D, self.H
@@ -723,6 +739,7 @@ class LipschitzUIO(UnknownInputObserver):
         """
         import control as ct
 
+        check_name(name)
         aug = self.descriptor
         p = self.noutputs
         C, D, H = aug.C, aug.D, self.H

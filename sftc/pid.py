@@ -32,6 +32,8 @@ import numbers
 
 import numpy as np
 
+from ._validate import check_name
+
 __all__ = ["PID", "pid_sequence", "PAPER_GAINS"]
 
 #: the paper's PID gains, section 4.3.3 (Simulink PID tuner, T_s = 1 ms)
@@ -335,6 +337,8 @@ class PID:
         [2.0, 3.0, 4.0]
         """
         import control as ct
+
+        check_name(name, allow_none=False)
 
         def parts(x, uin):
             r, y = float(uin[0]), float(uin[1])

@@ -48,6 +48,11 @@ def test_bad_arguments(kw, exc, match):
         comp(**{"threshold": 0.1, **kw})
 
 
+def test_iosystem_name_checked():
+    with pytest.raises(TypeError, match="name must be a str; found int"):
+        comp(threshold=0.1).to_iosystem(name=3)
+
+
 def test_C_shape_checked():
     with pytest.raises(ValueError, match=r"C has the wrong shape: expected 2 x any, found 1 x 2"):
         SensorFaultCompensator(Fs=[[1.0], [0.0]], C=[[1.0, 0.0]], threshold=0.1)

@@ -126,6 +126,18 @@ def test_bad_measurements(obs):
         obs.estimate(np.full((2, 10), np.inf), np.zeros((1, 10)))
     with pytest.raises(ValueError, match="initial_state must have length 4; found length 3"):
         obs.reset(np.zeros(3))
+    with pytest.raises(TypeError, match=r"y must be a real vector of length 2 \(measurements\); "
+                                        "found str"):
+        obs.step("ab", [0.0])
+    with pytest.raises(ValueError, match=r"batch_start needs xbar0 of shape \(2, 4\) and y0 of "
+                                         r"shape \(2, 2\); found \(3, 4\) and \(2, 2\)"):
+        obs.batch_start(2, np.zeros((3, 4)), np.zeros((2, 2)))
+    with pytest.raises(TypeError, match="descriptor must be an sftc.DescriptorSystem .*found str"):
+        sftc.UnknownInputObserver("aug", obs.L1, obs.H)
+    with pytest.raises(TypeError, match="name must be a str or None; found int"):
+        obs.to_iosystem(name=3)
+    with pytest.raises(TypeError, match="name must be a str or None; found int"):
+        sftc.UnknownInputObserver(obs.descriptor, obs.L1, obs.H, name=3)
 
 
 def test_hold_policy(two_sensor_sys, obs):

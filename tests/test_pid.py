@@ -227,6 +227,8 @@ def test_step_errors():
         batch.step([1.0, 2.0], 0.0)
     with pytest.raises(ValueError, match="measurement must be finite"):
         batch.step(1.0, [0.0, np.inf, 0.0])
+    with pytest.raises(TypeError, match="name must be a str; found int"):
+        pid.to_iosystem(name=3)
 
 
 def test_pid_sequence_errors():
