@@ -22,6 +22,7 @@ Departures from the paper, all deliberate:
   infinity) and the common margin is maximised at ``trace(P) = dim`` instead.
 """
 
+import numbers
 import warnings
 from collections import Counter
 from dataclasses import replace
@@ -269,6 +270,8 @@ class UIODesignProblem:
         True
         """
         region = check_region(region)
+        gamma = positive_scalar("gamma", gamma, allow_none=True)
+        epsilon = positive_scalar("epsilon", epsilon, allow_none=True)
         report = self.conditions(region)
         T, info, sdata = self._variants(region, report)[0]
         spec = SDPSpec(sdata, self.theorem, self.with_disturbance, gamma is None,
@@ -562,8 +565,12 @@ class UIODesignProblem:
             raise ValueError("largest_feasible_lipschitz needs a Theorem 2 problem "
                              "(lipschitz given); found lipschitz=None")
         region = check_region(region)
+        gamma = positive_scalar("gamma", gamma, allow_none=True)
+        epsilon = positive_scalar("epsilon", epsilon, allow_none=True)
+        if isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or steps < 1:
+            raise ValueError(f"steps must be a positive int (bisection steps); found {steps!r}")
         return largest_lipschitz(self._margin_at(region, self.conditions(region), gamma,
-                                                 epsilon), self.lipschitz, steps=steps)
+                                                 epsilon), self.lipschitz, steps=int(steps))
 
     def _observer(self, cert, P, L1, gamma=None, epsilon=None):
         kw = dict(P=P, gamma=gamma, certificate=cert)

@@ -181,9 +181,13 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
     import control as ct
 
     from .detection import SensorFaultCompensator
+    from .observer import UnknownInputObserver
     from .pid import PID
     from .simulate import _check_timing, _pid_settings
 
+    if not isinstance(observer, UnknownInputObserver):
+        raise TypeError("observer must be an sftc.UnknownInputObserver or sftc.LipschitzUIO; "
+                        f"found {type(observer).__name__}")
     if Fs is None:
         Fs = observer.Fs
     Fs, Dd = _check_plant(plant, Fs, Dd)

@@ -686,8 +686,13 @@ class LipschitzUIO(UnknownInputObserver):
         self.Sphi = self.Sigma[:, : self.nplant]
 
     def _phi(self, x, u):
-        val = np.asarray(self.nonlinearity(x, u), dtype=float)
         n = self.nplant
+        out = self.nonlinearity(x, u)
+        try:
+            val = np.asarray(out, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"nonlinearity(x, u) must return a real vector of length {n}; "
+                            f"found {type(out).__name__}") from None
         if val.shape != (n,):
             if val.size == n:
                 val = val.reshape(n)

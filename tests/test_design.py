@@ -332,6 +332,20 @@ def test_lipschitz_too_large_refused_with_largest_zeta():
                            region=sftc.Disk(0.5, 0.45)).certificate.ok
 
 
+def test_problem_methods_check_their_arguments(two_sensor_sys):
+    sys, phi, _ = _pendulum_like()
+    prob = sftc.UIODesignProblem(sys, Fs=[[1.0], [0.0]], lipschitz=0.01, nonlinearity=phi)
+    region = sftc.Disk(0.5, 0.45)
+    for steps in (0, -3, 2.5, "a", True):
+        with pytest.raises(ValueError, match=r"steps must be a positive int \(bisection steps\)"):
+            prob.largest_feasible_lipschitz(region, steps=steps)
+    with pytest.raises(ValueError, match="epsilon must be a finite positive number; found -1.0"):
+        prob.largest_feasible_lipschitz(region, epsilon=-1.0)
+    lin = sftc.UIODesignProblem(two_sensor_sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD)
+    with pytest.raises(ValueError, match="gamma must be a finite positive number; found -1.0"):
+        lin.best_margin(region, gamma=-1.0)
+
+
 # ------------------------------------------------------------------------ bad input
 @pytest.mark.parametrize("kwargs, exc, match", [
     (dict(gamma=-1.0, Dd=PAPER_DD), ValueError, "gamma must be a finite positive number; found -1.0"),

@@ -88,6 +88,9 @@ def test_ftc_interconnect_refusals(motor):
         sftc.ftc_interconnect(P, obs, GAINS, threshold=None)
     with pytest.raises(ValueError, match="pid has dt=0.002"):
         sftc.ftc_interconnect(P, obs, sftc.PID(1, 0, 0, dt=2e-3), threshold=0.02)
+    with pytest.raises(TypeError, match="observer must be an sftc.UnknownInputObserver or "
+                                        "sftc.LipschitzUIO; found dict"):
+        sftc.ftc_interconnect(P, {"Fs": [[1.0], [0.0]]}, GAINS, threshold=0.02)
 
 
 def test_observer_sizes_named_unambiguously(motor):

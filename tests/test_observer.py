@@ -87,6 +87,10 @@ def test_lipschitz_to_iosystem_agrees():
     with pytest.raises(ValueError, match="must return a vector of length 2; found shape"):
         bad = sftc.LipschitzUIO(obs.descriptor, obs.L1, obs.H, nonlinearity=lambda x, u: [1.0])
         bad.step(Y[:, 0], u[:, 0])
+    with pytest.raises(TypeError, match="nonlinearity.x, u. must return a real vector of length "
+                                        "2; found str"):
+        bad = sftc.LipschitzUIO(obs.descriptor, obs.L1, obs.H, nonlinearity=lambda x, u: "ab")
+        bad.step(Y[:, 0], u[:, 0])
 
 
 def test_feedthrough_is_subtracted():
