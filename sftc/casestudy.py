@@ -38,6 +38,7 @@ Units and conventions shared by all (departures from the paper, which gives none
   blind for the paper's observer, see :mod:`sftc.detection`).
 """
 
+import numbers
 import warnings
 from dataclasses import dataclass, field
 
@@ -112,10 +113,14 @@ class MMPPlant:
 
     def __init__(self, params=None, nsensors=1, model="paper", substeps=None):
         from .plants import mmp
+        from .plants.mmp._parameters import _check_params
 
         self._mmp = mmp
-        self.params = params or mmp.MMPParameters()
-        self.substeps = substeps or mmp.DEFAULT_SUBSTEPS
+        self.params = _check_params(params)
+        self.substeps = _check_substeps(substeps) or mmp.DEFAULT_SUBSTEPS
+        if isinstance(nsensors, bool) or not isinstance(nsensors, numbers.Integral) \
+                or nsensors < 1:
+            raise ValueError(f"nsensors must be an int >= 1; found {nsensors!r}")
         self.retries = 0
         self._checked = None  # (params, substeps) whose options have been checked
         self.nstates = 4
@@ -344,6 +349,7 @@ def build_configuration(name, *, substeps=None):
     import sftc
     from .plants import mmp
 
+    _check_substeps(substeps)
     if name in ("paper", "paper-mismatch"):
         sys = mmp.mmp_paper_model(K_v=K_V)
         with warnings.catch_warnings(record=True) as caught:
@@ -373,6 +379,15 @@ def build_configuration(name, *, substeps=None):
         return build_triplex(substeps=substeps)
     raise ValueError(f"configuration must be one of {', '.join(map(repr, CONFIGURATIONS))}; "
                      f"found {name!r}")
+
+
+def _check_substeps(substeps):
+    """``substeps`` as None (the plant's default) or an int >= 1 (internal)."""
+    if substeps is not None and (isinstance(substeps, bool) or not isinstance(
+            substeps, numbers.Integral) or substeps < 1):
+        raise ValueError("substeps must be None (the plant's default) or an int >= 1; "
+                         f"found {substeps!r}")
+    return None if substeps is None else int(substeps)
 
 
 # runs of one batch: (sftc, disturbance, faulty)
@@ -481,6 +496,13 @@ def run_case_study(configs=CONFIGURATIONS, *, gap="zero", seed=0, substeps=None,
     >>> list(res), res["paper"]["config"]["name"], len(res["paper"]["cases"])
     (['paper'], 'paper', 4)
     """
+    if isinstance(configs, (str, bytes)) or not hasattr(configs, "__iter__"):
+        raise TypeError("configs must be a sequence of configuration names; found "
+                        f"{type(configs).__name__}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(
+            workers, numbers.Integral) or workers < 1):
+        raise ValueError(f"workers must be None or an int >= 1; found {workers!r}")
+    _check_substeps(substeps)
     jobs = [(c, gap, seed, substeps) for c in configs]
     if workers and workers > 1 and len(jobs) > 1:
         from concurrent.futures import ProcessPoolExecutor

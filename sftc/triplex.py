@@ -65,8 +65,9 @@ def build_triplex(*, substeps=None):
     ('triplex', 3, True)
     """
     import sftc
-    from .casestudy import DUAL_REGION, Configuration, MMPPlant
+    from .casestudy import DUAL_REGION, Configuration, MMPPlant, _check_substeps
 
+    _check_substeps(substeps)
     sys, Dd = triplex_model()
     bank = sftc.design_uio_bank(sys, Dd=Dd, region=sftc.Disk(*DUAL_REGION))
     bank.configure(noise_cov=NOISE_STD ** 2, false_alarm=FALSE_ALARM, test="chi2")

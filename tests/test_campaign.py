@@ -246,6 +246,34 @@ def test_campaign_validation():
         cp.run_campaign({"configs": ("paper",)})
 
 
+@pytest.mark.parametrize("field, value, exc, match", [
+    # a string flag was truthy: "off" switched the disturbance on
+    ("disturbance", "off", TypeError, "disturbance must be a bool .* found 'off'"),
+    ("randomize_faults", "no", TypeError, "randomize_faults must be a bool .* found 'no'"),
+    ("disturbance", None, TypeError, "disturbance must be a bool .* found None"),
+    # an empty fault list gave a campaign without runs
+    ("faults", (), ValueError, "faults must be a non-empty sequence"),
+    # an int seeds builds range(n): 10**9 filled the memory before any check
+    ("seeds", 10**9, ValueError, "seeds must hold at most 1,000,000 seeds .* found "
+                                 "1,000,000,000"),
+])
+def test_campaign_refuses_bad_fields_up_front(field, value, exc, match):
+    with pytest.raises(exc, match=match):
+        tiny(**{field: value})
+
+
+@pytest.mark.parametrize("kw, exc, match", [
+    ({"resume": "no"}, TypeError, "resume must be True or False; found 'no'"),
+    ({"progress": "off"}, TypeError, "progress must be None, True or False; found 'off'"),
+    ({"executor": 4}, TypeError, "executor must be a concurrent.futures.Executor .* "
+                                 "found int"),
+    ({"results": 5}, TypeError, "results must be a path .* found int"),
+])
+def test_run_campaign_refuses_bad_arguments(kw, exc, match):
+    with pytest.raises(exc, match=match):
+        cp.run_campaign(tiny(estimators=("none",), faults=("bias",), seeds=1), **kw)
+
+
 def test_campaign_results_are_complete_and_ordered(inprocess):
     c, res = inprocess
     assert [(r["config"], r["estimator"], r["fault"], r["seed"]) for r in res] == c.runs()

@@ -102,3 +102,29 @@ def test_dual_sensor_figure_shows_absolute_position_estimate(tmp_path, monkeypat
     plot.case_study_figures(res, str(tmp_path), "dual")
     key = next(k for k in drawn if "fig5" in k[0] and k[1].startswith("estimated position"))
     np.testing.assert_allclose(drawn[key][0], est[res["cases"][1]["run"]])
+
+
+@pytest.mark.parametrize("kw, exc, match", [
+    ({"params": "x"}, TypeError, "params must be an MMPParameters or None; found str"),
+    ({"nsensors": "2"}, ValueError, "nsensors must be an int >= 1; found '2'"),
+    ({"nsensors": 0}, ValueError, "nsensors must be an int >= 1; found 0"),
+    ({"nsensors": 2.7}, ValueError, "nsensors must be an int >= 1; found 2.7"),
+    # substeps=0 silently became the default (``substeps or DEFAULT_SUBSTEPS``)
+    ({"substeps": 0}, ValueError, "substeps must be None .* or an int >= 1; found 0"),
+    ({"substeps": 2.5}, ValueError, "substeps must be None .* or an int >= 1; found 2.5"),
+])
+def test_mmp_plant_refuses_bad_arguments(kw, exc, match):
+    with pytest.raises(exc, match=match):
+        casestudy.MMPPlant(**kw)
+
+
+def test_case_study_entry_points_refuse_bad_arguments():
+    with pytest.raises(ValueError, match="substeps must be None .* found 'x'"):
+        casestudy.build_configuration("paper", substeps="x")
+    with pytest.raises(TypeError, match="params must be an MMPParameters or None"):
+        casestudy.dual_sensor_model(params=1)
+    with pytest.raises(TypeError, match="configs must be a sequence of configuration "
+                                        "names; found NoneType"):
+        casestudy.run_case_study(None)
+    with pytest.raises(ValueError, match="workers must be None or an int >= 1; found 'x'"):
+        casestudy.run_case_study(("paper",), workers="x")

@@ -60,3 +60,12 @@ def test_isolation_metrics():
     assert not m["isolated_correctly"]
     m = isolation_metrics(t, np.full(8, -1), s, 2, 1.0)
     assert not m["isolated_correctly"] and np.isnan(m["time_to_isolate"])
+
+
+def test_bad_arguments_are_refused_before_the_design():
+    from sftc.triplex import triplex_model
+
+    with pytest.raises(ValueError, match="substeps must be None .* or an int >= 1; found 0"):
+        build_triplex(substeps=0)
+    with pytest.raises(TypeError, match="params must be an MMPParameters or None; found int"):
+        triplex_model(params=5)

@@ -141,6 +141,7 @@ __all__ = [
     "CampaignResults",
     "MAX_STEPS",
     "MAX_TASK_MEMORY",
+    "MAX_SEEDS",
     "TASK_BYTES_PER_STEP",
 ]
 
@@ -165,6 +166,9 @@ MAX_STEPS = _spec.MAX_STEPS
 #: largest memory one task may need [bytes] (4 GiB), checked when a :class:`Campaign` is
 #: built: ``min(batch_size, seeds) * (t_final / dt + 1) * TASK_BYTES_PER_STEP``
 MAX_TASK_MEMORY = _spec.MAX_TASK_MEMORY
+#: largest number of seeds of a :class:`Campaign` (checked when it is built: a typo such
+#: as ``seeds=10**9`` would otherwise build a billion-run campaign)
+MAX_SEEDS = _spec.MAX_SEEDS
 #: the memory a task needs per run and sample [bytes], as the limit counts it: the
 #: measured peak is at most 235 B (``tracemalloc`` over one task of 20 runs x 2001
 #: samples, dual-sensor with the physical plant: 235 B uio or ekf, 221 B ekf-nl or

@@ -5,6 +5,7 @@ Part of :mod:`sftc.campaign`, which re-exports the public names.
 """
 
 import math
+import os
 import sys
 from concurrent.futures import as_completed
 
@@ -122,6 +123,16 @@ def run_campaign(campaign, *, executor=None, progress=None, results=None, resume
             raise ValueError(f"run_timeout must be a finite positive number of seconds; "
                              f"found {run_timeout!r}")
         run_timeout = float(run_timeout)
+    for name, val in (("resume", resume), ("progress", progress)):
+        if not (isinstance(val, bool) or (val is None and name == "progress")):
+            allowed = "None, True or False" if name == "progress" else "True or False"
+            raise TypeError(f"{name} must be {allowed}; found {val!r}")
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise TypeError("executor must be a concurrent.futures.Executor (with a submit "
+                        f"method) or None; found {type(executor).__name__}")
+    if results is not None and not isinstance(results, (str, os.PathLike)):
+        raise TypeError("results must be a path (str or os.PathLike) or None; found "
+                        f"{type(results).__name__}")
     if resume and results is None:
         raise ValueError("resume=True needs a results file (results=...)")
     writer = None

@@ -40,6 +40,7 @@ RESULT_FIELDS = (("config", "estimator", "fault", "seed", "campaign_key", "statu
 # Limits checked when a Campaign is built (documented in sftc.campaign)
 MAX_STEPS = 10_000_000
 MAX_TASK_MEMORY = 4 * 2**30
+MAX_SEEDS = 1_000_000
 TASK_BYTES_PER_STEP = 512
 
 
@@ -161,8 +162,10 @@ class Campaign:
     Raises
     ------
     ValueError, TypeError
-        Naming the field, before any run: unknown names, a numeric field that is not
-        finite or out of range, ``substeps < 1``, ``dt`` other than the configurations'
+        Naming the field, before any run: unknown names, an empty ``configs``,
+        ``estimators`` or ``faults``, more than :data:`MAX_SEEDS` seeds, a flag
+        (``disturbance``, ``randomize_faults``) that is not a bool, a numeric field
+        that is not finite or out of range, ``substeps < 1``, ``dt`` other than the configurations'
         sampling time, more than :data:`MAX_STEPS` samples per run or a task needing
         more than :data:`MAX_TASK_MEMORY` (``t_final``, ``dt``, ``batch_size``), a
         library fault that cannot be drawn on the grid (its window holds no sample,
@@ -238,12 +241,18 @@ class Campaign:
             raise ValueError(f"kalman must be one of {', '.join(map(repr, KALMAN_ENGINES))}; "
                              f"found {self.kalman!r}")
         faults = tuple(_as_fault_spec(f) for f in _seq("faults", self.faults))
+        if not faults:
+            raise ValueError("faults must be a non-empty sequence of fault kinds or "
+                             "FaultSpec; found an empty sequence")
         names = [f.name for f in faults]
         if len(set(names)) != len(names):
             raise ValueError(f"fault names must be unique; found {names}")
         seeds = self.seeds
         if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
             seeds = range(int(seeds))
+        if hasattr(seeds, "__len__") and len(seeds) > MAX_SEEDS:
+            raise ValueError(f"seeds must hold at most {MAX_SEEDS:,} seeds "
+                             f"(sftc.campaign.MAX_SEEDS); found {len(seeds):,}")
         seeds = tuple(_seq("seeds", seeds))
         for s in seeds:
             if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
@@ -261,6 +270,10 @@ class Campaign:
             if isinstance(val, bool) or not isinstance(val, (int, float)) or not \
                     math.isfinite(val) or val < 0 or (name == "fault_rate" and val == 0):
                 raise ValueError(f"{name} must be a finite {want} number; found {val!r}")
+        for name in ("disturbance", "randomize_faults"):
+            val = getattr(self, name)
+            if not isinstance(val, (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool (True or False); found {val!r}")
         sub = self.substeps
         if sub is not None and (isinstance(sub, bool) or not isinstance(sub, numbers.Integral)
                                 or sub < 1):
