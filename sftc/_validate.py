@@ -96,6 +96,24 @@ def positive_scalar(name, value, *, allow_zero=False, allow_none=False):
     return value
 
 
+def check_covariance(name, M, *, definite=True):
+    """Return the symmetric part of the square matrix ``M`` after checking that it is
+    symmetric and positive definite (``definite``) or semidefinite."""
+    scale = max(1.0, float(np.abs(M).max())) if M.size else 1.0
+    if not np.allclose(M, M.T, rtol=1e-10, atol=1e-14 * scale):
+        raise ValueError(f"{name} must be symmetric; found max |{name} - {name}^T| = "
+                         f"{np.abs(M - M.T).max():.3g}")
+    M = (M + M.T) / 2
+    lam = np.linalg.eigvalsh(M)
+    if definite and (lam[0] <= 1e-12 * max(lam[-1], 0.0) or lam[-1] <= 0):
+        raise ValueError(f"{name} must be positive definite; found smallest eigenvalue "
+                         f"{lam[0]:.3g}")
+    if not definite and lam[0] < -1e-12 * max(abs(lam[-1]), abs(lam[0])):
+        raise ValueError(f"{name} must be positive semidefinite; found smallest "
+                         f"eigenvalue {lam[0]:.3g}")
+    return M
+
+
 def check_kwargs(func_name, kwargs):
     """Raise ``TypeError`` for unexpected keyword arguments, like Python does."""
     if kwargs:

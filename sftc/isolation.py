@@ -38,11 +38,13 @@ With three, a bias on one sensor makes it disagree with the two others, which no
 state offset explains: isolable.
 """
 
+import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import as_matrix, check_choice
+from ._validate import as_matrix, check_choice, positive_scalar
 from .descriptor import _check_sys, check_Dd
 from .exceptions import InfeasibleDesignError, NotFittedError, UIODesignError, \
     UIOExistenceError
@@ -218,6 +220,7 @@ def isolability(sys, Fs_list=None, Dd=None, *, tol=1e-6):
     A = np.asarray(sys.A, float)
     C = np.asarray(sys.C, float)
     n, p = A.shape[0], C.shape[0]
+    tol = positive_scalar("tol", tol)
     hyps = check_hypotheses(Fs_list, p)
     Dd = check_Dd(Dd, n)
     K = np.hstack([A - np.eye(n), Dd])
@@ -376,7 +379,7 @@ class IsolationResult:
         >>> res.first_alarm(), res.first_alarm(t0=1.0)
         (0.0, 2.0)
         """
-        mask = self.alarm if t0 is None else self.alarm & (self.timepts >= t0)
+        mask = self.alarm if t0 is None else self.alarm & (self.timepts >= _time("t0", t0))
         idx = np.flatnonzero(mask)
         return float(self.timepts[idx[0]]) if idx.size else float("nan")
 
@@ -390,8 +393,36 @@ class IsolationResult:
         >>> res.time_to_isolate(0, t0=0.5)
         0.5
         """
-        idx = np.flatnonzero((self.isolated == hypothesis) & (self.timepts >= t0))
+        h = None if self.thresholds is None else np.size(self.thresholds)
+        if isinstance(hypothesis, bool) or not isinstance(hypothesis, numbers.Integral) \
+                or hypothesis < 0 or (h is not None and hypothesis >= h):
+            raise ValueError(f"hypothesis must be a member index, an int in "
+                             f"[0, {'h' if h is None else h - 1}]; found {hypothesis!r}")
+        idx = np.flatnonzero((self.isolated == hypothesis) & (self.timepts >= _time("t0", t0)))
         return float(self.timepts[idx[0]] - t0) if idx.size else float("nan")
+
+
+def _member_thresholds(threshold, h):
+    """``threshold`` as one value per member (a scalar is shared), else an error."""
+    try:
+        thr = np.asarray(threshold, float)
+    except (TypeError, ValueError):
+        raise TypeError("threshold must be a number or one number per member; found "
+                        f"{type(threshold).__name__}") from None
+    if thr.ndim > 1 or (thr.ndim == 1 and thr.shape[0] not in (1, h)):
+        raise ValueError(f"threshold must be a number or one per member ({h}); found "
+                         f"shape {thr.shape}")
+    return np.broadcast_to(thr, (h,)).copy()
+
+
+def _time(name, value):
+    """``value`` as a finite float (a time in s), else an error naming it."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a time in s (a real number); found "
+                        f"{type(value).__name__}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite; found {value}")
+    return float(value)
 
 
 def decide(score, prev):
@@ -455,7 +486,16 @@ class UIOBank:
 
     def __init__(self, members, Fs_list, report=None, name="uio_bank"):
         self.members = list(members)
-        self.Fs_list = [np.asarray(F, float) for F in Fs_list]
+        if not self.members:
+            raise ValueError("members must hold at least one observer; found none")
+        for i, m in enumerate(self.members):
+            if not hasattr(m, "descriptor") or not hasattr(m, "dt"):
+                raise TypeError(f"members[{i}] must be an UnknownInputObserver; found "
+                                f"{type(m).__name__}")
+        self.Fs_list = [as_matrix(f"Fs_list[{i}]", F) for i, F in enumerate(Fs_list)]
+        if len(self.Fs_list) != len(self.members):
+            raise ValueError(f"Fs_list must hold one hypothesis per member "
+                             f"({len(self.members)}); found {len(self.Fs_list)}")
         self.report = report
         self.name = name
         m0 = self.members[0]
@@ -688,7 +728,7 @@ class UIOBank:
                 raise ValueError("test='fixed' needs threshold: the level k of (56) in the "
                                  "units of y (no level suits every plant; the case study's "
                                  f"is 0.05 mm); found {threshold!r}")
-            thr = np.broadcast_to(np.asarray(threshold, float), (h,)).copy()
+            thr = _member_thresholds(threshold, h)
             if np.any(~np.isfinite(thr)) or np.any(thr < 0):
                 raise ValueError(f"threshold must be finite and >= 0; found {thr}")
             Ws = [np.eye(self.noutputs)] * h
@@ -729,7 +769,7 @@ class UIOBank:
                 cal = self._cache[key]
                 thr, note = cal.thresholds, cal.note()
         else:
-            thr = np.broadcast_to(np.asarray(threshold, float), (h,)).copy()
+            thr = _member_thresholds(threshold, h)
             if np.any(~np.isfinite(thr)) or np.any(thr <= 0):
                 raise ValueError(f"threshold must be positive and finite; found {thr}")
             note = f"{test} thresholds given by the user: {thr}"

@@ -64,7 +64,7 @@ import math
 
 import numpy as np
 
-from ._validate import as_matrix, check_choice, positive_scalar
+from ._validate import as_matrix, check_choice, check_covariance, positive_scalar
 
 __all__ = ["residual_covariance", "residual_model", "Detector", "Calibration",
            "calibrate", "chi2_threshold", "cusum_threshold", "glr_threshold", "TESTS",
@@ -75,36 +75,57 @@ CUSUM_CAP = 3.0
 _EXACT_DRAWS = 200_000
 
 
-def check_false_alarm(false_alarm):
+def check_false_alarm(false_alarm, name="false_alarm"):
     """``false_alarm`` as a float in (0, 1), else ValueError naming it."""
     if isinstance(false_alarm, bool) or not isinstance(false_alarm, (int, float, np.floating)):
-        raise TypeError("false_alarm must be a probability per sample in (0, 1); found "
+        raise TypeError(f"{name} must be a probability per sample in (0, 1); found "
                         f"{type(false_alarm).__name__}")
     a = float(false_alarm)
     if not (0.0 < a < 1.0):
-        raise ValueError(f"false_alarm must be a probability per sample in (0, 1); found {a}")
+        raise ValueError(f"{name} must be a probability per sample in (0, 1); found {a}")
     return a
+
+
+def _count(name, value, minimum=1, allow_none=False):
+    """``value`` as an int >= ``minimum`` (or None if allowed), else an error naming it."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+            or value < minimum:
+        raise ValueError(f"{name} must be an int >= {minimum}"
+                         f"{' or None' if allow_none else ''}; found {value!r}")
+    return int(value)
+
+
+def _threshold_args(beta, df, drift=None, window=None):
+    """Check the arguments of the threshold approximations (internal)."""
+    check_false_alarm(beta, "beta")
+    positive_scalar("df", df)
+    if drift is not None:
+        positive_scalar("drift", drift)
+    if window is not None:
+        _count("window", window)
 
 
 def check_noise_cov(noise_cov, p, name="noise_cov"):
     """A symmetric positive definite p x p matrix (a scalar or vector means diagonal)."""
-    arr = np.asarray(noise_cov, dtype=float) if noise_cov is not None else None
-    if arr is None:
+    if noise_cov is None:
         raise TypeError(f"{name} is required: the covariance of the measurement noise "
                         f"({p} x {p}); found None")
+    if isinstance(noise_cov, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a covariance ({p} x {p} matrix, or a variance); "
+                        f"found bool")
+    try:
+        arr = np.asarray(noise_cov, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a covariance ({p} x {p} matrix, or a variance); "
+                        f"found {type(noise_cov).__name__}") from None
     if arr.ndim == 0:
         arr = arr * np.eye(p)
     elif arr.ndim == 1 and arr.shape[0] == p:
         arr = np.diag(arr)
     R = as_matrix(name, arr, (p, p))
-    if not np.allclose(R, R.T, rtol=1e-10, atol=1e-14 * max(1.0, np.abs(R).max())):
-        raise ValueError(f"{name} must be symmetric; found max |R - R^T| = "
-                         f"{np.abs(R - R.T).max():.3g}")
-    lam = np.linalg.eigvalsh((R + R.T) / 2)
-    if lam[0] <= 1e-12 * max(lam[-1], 0.0) or lam[-1] <= 0:
-        raise ValueError(f"{name} must be positive definite; found smallest eigenvalue "
-                         f"{lam[0]:.3g}")
-    return (R + R.T) / 2
+    return check_covariance(name, R)
 
 
 def _members(observer):
@@ -267,6 +288,7 @@ def chi2_threshold(beta, df):
     """
     from scipy.stats import chi2
 
+    _threshold_args(beta, df)
     return float(chi2.isf(beta, df))
 
 
@@ -287,6 +309,7 @@ def cusum_threshold(beta, df, drift):
     >>> 10 < h < 40
     True
     """
+    _threshold_args(beta, df, drift=drift)
     return math.log(1.0 / beta) / _cusum_theta(df, drift)
 
 
@@ -316,6 +339,7 @@ def glr_threshold(beta, df, window):
     """
     from scipy.optimize import brentq
 
+    _threshold_args(beta, df, window=window)
     lo = chi2_threshold(beta, df)
     hi = lo + 10.0
     while glr_exceedance(hi, df, window) > beta:
@@ -652,9 +676,15 @@ def calibrate(bank, noise_cov, false_alarm, test="cusum", *, runs=20, length=20_
     >>> cal.thresholds.shape, cal.runs
     ((3,), 4)
     """
+    if not hasattr(bank, "members") or not hasattr(bank, "_whiteners"):
+        raise TypeError(f"bank must be a UIOBank; found {type(bank).__name__}")
     false_alarm = check_false_alarm(false_alarm)
     test = check_choice("test", test, ("chi2", "cusum", "glr"))
     opts = _stat_options(test, shift, window)
+    runs, length = _count("runs", runs), _count("length", length)
+    burn_in = _count("burn_in", burn_in, minimum=0, allow_none=True)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an int >= 0; found {seed!r}")
     members = bank.members
     p = members[0].noutputs
     R = check_noise_cov(noise_cov, p)
@@ -673,6 +703,18 @@ def calibrate(bank, noise_cov, false_alarm, test="cusum", *, runs=20, length=20_
     approx_rate = float(np.mean(ratio > 1.0))
     return Calibration(test, false_alarm, factor * approx, approx, approx_rate, factor,
                        int(runs), int(length), int(seed), int(burn_in), opts)
+
+
+def _scores(name, value):
+    """``value`` as a float array of finite numbers, else an error naming it."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be an array of numbers; found "
+                        f"{type(value).__name__}") from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite; found a non-finite entry")
+    return arr
 
 
 def roc(free_scores, fault_scores, factors=None):
@@ -703,17 +745,23 @@ def roc(free_scores, fault_scores, factors=None):
     >>> curve["false_alarm"].round(1), curve["detection"]
     (array([0.1, 0. ]), array([1., 0.]))
     """
-    free = np.asarray(free_scores, float)
-    fault = np.asarray(fault_scores, float)
+    free = _scores("free_scores", free_scores)
+    fault = _scores("fault_scores", fault_scores)
     if free.ndim != 2 or fault.ndim != 2:
         raise ValueError("free_scores and fault_scores must be 2-D (run, time); found "
                          f"shapes {free.shape} and {fault.shape}")
+    for name, arr in (("free_scores", free), ("fault_scores", fault)):
+        if arr.size == 0:
+            raise ValueError(f"{name} must hold at least one run and sample; found shape "
+                             f"{arr.shape}")
     peak = fault.max(axis=1)
     if factors is None:
         lo = max(min(np.quantile(free, 0.5), peak.min()), 1e-12)
         hi = max(free.max(), peak.max()) * 1.01
         factors = np.geomspace(lo, hi, 200)
-    factors = np.asarray(factors, float)
+    factors = _scores("factors", factors)
+    if factors.ndim != 1 or factors.size == 0:
+        raise ValueError(f"factors must be a non-empty 1-D array; found shape {factors.shape}")
     flat = np.sort(free.ravel())
     fa = 1.0 - np.searchsorted(flat, factors, side="right") / flat.size
     det = np.mean(peak[None, :] > factors[:, None], axis=1)

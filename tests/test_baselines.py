@@ -237,6 +237,64 @@ def test_bad_input_raises_clear_errors(two_sensor_sys):
         bad.step([0.0, 0.0], [0.0])
 
 
+@pytest.mark.parametrize("kw, exc, match", [
+    # given covariances were taken as they came: R = -I or 0, Q or P0 < 0 or asymmetric
+    ({"R": -np.eye(2)}, ValueError, "R must be positive definite; found smallest "
+                                    "eigenvalue -1"),
+    ({"R": np.zeros((2, 2))}, ValueError, "R must be positive definite"),
+    ({"Q": -np.eye(4)}, ValueError, "Q must be positive semidefinite"),
+    ({"P0": np.diag([1.0, 1.0, 1.0, -1.0])}, ValueError, "P0 must be positive semidefinite"),
+    ({"Q": np.triu(np.ones((4, 4)))}, ValueError, "Q must be symmetric"),
+    ({"name": 5}, TypeError, "name must be a str or None; found int"),
+    ({"kappa": "x"}, TypeError, "kappa must be a real number; found str"),
+    # alpha^2 (n + kappa) <= 0: the sigma-point weights divided by zero
+    ({"kappa": -4.0}, ValueError, "alpha and kappa must make the sigma-point spread"),
+])
+def test_bad_tuning_is_refused(two_sensor_sys, kw, exc, match):
+    cls = FaultUKF if "kappa" in kw else FaultEKF
+    with pytest.raises(exc, match=match):
+        cls(two_sensor_sys, TWO_SENSOR_FS, **kw)
+
+
+def test_bad_single_run_and_batch_inputs_are_refused(two_sensor_sys):
+    ekf = FaultEKF(two_sensor_sys, TWO_SENSOR_FS)
+    with pytest.raises(TypeError, match="y must be a vector of numbers; found str"):
+        ekf.step("ab")
+    with pytest.raises(TypeError, match="u must be a vector of numbers; found str"):
+        ekf.step([1.0, 1.0], "a")
+    with pytest.raises(ValueError, match="u must be finite"):  # was a NaN filter state
+        ekf.step([1.0, 1.0], [np.nan])
+    with pytest.raises(ValueError, match="initial_state must have length 4; found length 1"):
+        ekf.reset([1.0])
+    with pytest.raises(ValueError, match="initial_state must be finite"):
+        ekf.reset([np.nan] * 4)
+    with pytest.raises(ValueError, match="xbar0 must have finite entries"):
+        ekf.batch_start(2, np.full((2, 4), np.nan), None)
+    with pytest.raises(ValueError, match="N must be the number of runs, an int >= 1; "
+                                         "found 'a'"):
+        ekf.batch_start("a", np.zeros((2, 4)), None)
+    st = ekf.batch_start(2, np.zeros((2, 4)), None)
+    # a (2, 3) measurement for 2 outputs was silently cut to its first columns
+    with pytest.raises(ValueError, match=r"y must have shape \(2, 2\) \(runs, outputs\); "
+                                         r"found \(2, 3\)"):
+        ekf.batch_correct(st, np.zeros((2, 3)))
+    with pytest.raises(ValueError, match=r"u must have shape \(2, 1\)"):
+        ekf.batch_advance(st, None, None, np.zeros((3, 1)))
+    # the tuning rule alone accepted more faults than outputs
+    with pytest.raises(ValueError, match="Fs must have at most p = 2 columns"):
+        kalman_tuning(two_sensor_sys, np.eye(2, 3))
+    from sftc.baselines import MMPFilterModel, batched
+    from sftc.casestudy import MMPPlant
+
+    with pytest.raises(ValueError, match="fd_step must be a positive finite number; "
+                                         "found 'x'"):
+        MMPFilterModel(MMPPlant(nsensors=2, model="reduced"), fd_step="x")
+    with pytest.raises(ValueError, match="n must be a state dimension"):
+        batched.merwe_weights(0, 1.0, 2.0, 0.0)
+    with pytest.raises(ValueError, match="alpha must be a finite real number; found nan"):
+        batched.merwe_weights(3, np.nan, 2.0, 0.0)
+
+
 def test_missing_filterpy_names_the_extra(monkeypatch, two_sensor_sys):
     monkeypatch.setitem(sys.modules, "filterpy", None)
     monkeypatch.setitem(sys.modules, "filterpy.kalman", None)

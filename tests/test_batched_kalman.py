@@ -216,7 +216,13 @@ def test_ukf_refuses_a_covariance_that_is_not_positive_definite(kernels):
     st.P[1] = -np.eye(4)
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         ukf.batch_advance(st, None, None, np.zeros((2, 1)))
-    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1, Q=-np.eye(4))
+    # a given Q < 0 is refused when the filter is built; set it behind the constructor's
+    # back to reach the kernel's own check
+    with pytest.raises(ValueError, match="Q must be positive semidefinite; found smallest "
+                                         "eigenvalue -1"):
+        FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1, Q=-np.eye(4))
+    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1)
+    ukf.Q = -np.eye(4)
     st = ukf.batch_start(2, np.zeros((2, 4)), None)
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         ukf.batch_advance(st, None, None, np.zeros((2, 1)))

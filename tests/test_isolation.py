@@ -112,6 +112,46 @@ def test_bad_hypotheses_are_refused():
         sftc.isolability(sys, [])
 
 
+def test_bad_bank_api_arguments_are_refused(bank):
+    from sftc.isolation import IsolationResult, UIOBank
+
+    y, u = noisy_record(np.random.default_rng(0), 50)
+    # a string covariance was numpy's conversion error; True was taken as 1
+    with pytest.raises(TypeError, match="noise_cov must be a covariance .* found str"):
+        bank.isolate(y, u, noise_cov="x")
+    with pytest.raises(TypeError, match="noise_cov must be a covariance .* found bool"):
+        sftc.residual_covariance(bank.members[0], True)
+    with pytest.raises(ValueError, match=r"threshold must be a number or one per member "
+                                         r"\(3\); found shape \(2,\)"):
+        bank.detector(test="fixed", threshold=[1.0, 2.0])
+    with pytest.raises(TypeError, match="threshold must be a number or one number per "
+                                        "member; found list"):
+        bank.detector(test="fixed", threshold=[1.0, "a", 2.0])
+    with pytest.raises(ValueError, match="tol must be a finite positive number; found -1"):
+        sftc.isolability(triplex_sys(), tol=-1.0)
+    # an empty bank was an IndexError; one hypothesis short was accepted
+    with pytest.raises(ValueError, match="members must hold at least one observer"):
+        UIOBank([], [])
+    with pytest.raises(ValueError, match=r"Fs_list must hold one hypothesis per member "
+                                         r"\(3\); found 2"):
+        UIOBank(bank.members, bank.Fs_list[:2])
+    with pytest.raises(TypeError, match=r"members\[0\] must be an UnknownInputObserver; "
+                                        r"found str"):
+        UIOBank(["a"], [np.ones((3, 1))])
+    res = IsolationResult(np.arange(3.0), np.ones(3, bool), np.array([1, 0, 0]), None,
+                          np.ones(2), None, [], None, "chi2", 1e-3)
+    # an unknown hypothesis gave NaN ("never isolated"); a NaN t0 gave NaN
+    with pytest.raises(ValueError, match=r"hypothesis must be a member index, an int in "
+                                         r"\[0, 1\]; found 7"):
+        res.time_to_isolate(7)
+    with pytest.raises(ValueError, match="hypothesis must be a member index"):
+        res.time_to_isolate("a")
+    with pytest.raises(ValueError, match="t0 must be finite; found nan"):
+        res.first_alarm(np.nan)
+    with pytest.raises(TypeError, match="t0 must be a time in s .* found str"):
+        res.time_to_isolate(0, "x")
+
+
 def test_a_member_that_cannot_be_certified_is_refused_with_the_diagnosis():
     one = ct.ss(PAPER_A, PAPER_B, C1, 0, dt=TS)
     with pytest.raises(sftc.UIOExistenceError, match=r"bank member 0 .*cannot be certified"

@@ -67,6 +67,43 @@ def test_residual_covariance_with_a_disturbance():
                                  disturbance_cov=1.0)
 
 
+@pytest.mark.parametrize("kw, exc, match", [
+    ({"runs": 0}, ValueError, "runs must be an int >= 1; found 0"),  # was an IndexError
+    ({"length": "x"}, ValueError, "length must be an int >= 1; found 'x'"),
+    ({"burn_in": 2.5}, ValueError, "burn_in must be an int >= 0 or None; found 2.5"),
+    ({"burn_in": -1}, ValueError, "burn_in must be an int >= 0 or None; found -1"),
+    ({"seed": -1}, ValueError, "seed must be an int >= 0; found -1"),
+    ({"noise_cov": "x"}, TypeError, "noise_cov must be a covariance"),
+])
+def test_calibrate_refuses_bad_arguments(bank, kw, exc, match):
+    args = dict(noise_cov=SIGMA ** 2, false_alarm=1e-2, test="cusum", runs=2, length=1000)
+    args.update(kw)
+    with pytest.raises(exc, match=match):
+        rt.calibrate(bank, **args)
+
+
+def test_threshold_helpers_and_roc_refuse_bad_arguments():
+    with pytest.raises(TypeError, match="bank must be a UIOBank; found int"):
+        rt.calibrate(5, 0.01, 1e-2)
+    # these returned inf or NaN thresholds
+    with pytest.raises(ValueError, match=r"beta must be a probability per sample in "
+                                         r"\(0, 1\); found 0.0"):
+        rt.chi2_threshold(0.0, 1)
+    with pytest.raises(ValueError, match="df must be a finite positive number; found 0"):
+        rt.chi2_threshold(1e-3, 0)
+    with pytest.raises(TypeError, match="drift must be a real number; found str"):
+        rt.cusum_threshold(1e-3, 1, "x")
+    with pytest.raises(ValueError, match="window must be an int >= 1; found 0"):
+        rt.glr_threshold(1e-3, 1, 0)
+    free, fault = np.ones((2, 10)), np.ones((3, 5))
+    with pytest.raises(TypeError, match="free_scores must be an array of numbers"):
+        rt.roc("x", fault)
+    with pytest.raises(ValueError, match="factors must be finite"):  # was a NaN factor
+        rt.roc(free, fault, [np.nan])
+    with pytest.raises(ValueError, match=r"free_scores must hold at least one run"):
+        rt.roc(np.ones((0, 10)), fault)
+
+
 def test_lipschitz_observers_are_refused():
     import control as ct
 

@@ -48,6 +48,9 @@ One predict/update cycle of two scalar random-walk filters:
 [1.0, 1.0]
 """
 
+import math
+import numbers
+
 import numpy as np
 
 __all__ = ["ekf_update", "ekf_predict", "merwe_weights", "sigma_points",
@@ -179,6 +182,16 @@ def merwe_weights(n, alpha, beta, kappa):
     >>> Wm.tolist(), Wc.tolist()
     ([0.0, 0.25, 0.25, 0.25, 0.25], [2.0, 0.25, 0.25, 0.25, 0.25])
     """
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+        raise ValueError(f"n must be a state dimension, an int >= 1; found {n!r}")
+    for name, value in (("alpha", alpha), ("beta", beta), ("kappa", kappa)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) \
+                or not math.isfinite(value):
+            raise ValueError(f"{name} must be a finite real number; found {value!r}")
+    if not alpha ** 2 * (n + kappa) > 0:
+        raise ValueError(f"alpha and kappa must make the sigma-point spread "
+                         f"alpha^2 (n + kappa) positive; found alpha={alpha!r}, "
+                         f"kappa={kappa!r}, n={n}")
     lambda_ = alpha ** 2 * (n + kappa) - n
     c = .5 / (n + lambda_)
     Wc = np.full(2 * n + 1, c)

@@ -48,11 +48,12 @@ built, and its absence raises :class:`sftc.exceptions.BackendUnavailableError`.
 """
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_matrix, positive_scalar
+from .._validate import as_matrix, as_vector, check_covariance, positive_scalar
 from ..exceptions import require
 from . import _batched_kernels, batched
 
@@ -178,6 +179,8 @@ def kalman_tuning(sys, Fs, Dd=None, *, noise_std=0.0, disturbance_rms=0.0,
     n, p = A.shape[0], C.shape[0]
     Fs = as_matrix("Fs", Fs, (p, None))
     q = Fs.shape[1]
+    if q > p:
+        raise ValueError(f"Fs must have at most p = {p} columns (faults); found {q}")
     Dd = np.zeros((n, 0)) if Dd is None else as_matrix("Dd", Dd, (n, None), allow_empty=True)
     sv = positive_scalar("noise_std", noise_std, allow_zero=True)
     drms = positive_scalar("disturbance_rms", disturbance_rms, allow_zero=True)
@@ -200,6 +203,23 @@ def kalman_tuning(sys, Fs, Dd=None, *, noise_std=0.0, disturbance_rms=0.0,
     rule = {"noise_std": sv, "disturbance_rms": drms, "fault_rate": rho,
             "resolution": res, "model_error": mu, "dt": dt}
     return KalmanTuning(Q=Q, R=r_var * np.eye(p), P0=P0, rule=rule)
+
+
+def _covariance(name, value, size, definite):
+    """A given covariance, size x size, checked symmetric and positive (semi)definite,
+    returned as given (internal)."""
+    M = as_matrix(name, value, (size, size))
+    check_covariance(name, M, definite=definite)
+    return M
+
+
+def _as_step_vector(name, value):
+    """``value`` as a flat float array; TypeError naming ``name`` if not numbers."""
+    try:
+        return np.asarray(value, float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a vector of numbers; found "
+                        f"{type(value).__name__}") from None
 
 
 def _model(sys):
@@ -250,6 +270,10 @@ class BatchKalmanState:
     def __init__(self, x, P, sigmas=None):
         self.x, self.P, self.sigmas = x, P, sigmas
         self.live = np.ones(x.shape[0], bool)
+
+    def __len__(self):
+        """The number of runs N."""
+        return self.x.shape[0]
 
 
 _EVERY = {}  # N -> arange(N), read-only: the rows of a batch whose runs are all live
@@ -340,9 +364,14 @@ class _AugmentedKalman:
                                     resolution=resolution, model_error=model_error,
                                     fault_dynamics=fault_dynamics)
         nb = n + q
-        self.Q = self.tuning.Q if Q is None else as_matrix("Q", Q, (nb, nb))
-        self.R = self.tuning.R if R is None else as_matrix("R", R, (p, p))
-        self.P0 = self.tuning.P0 if P0 is None else as_matrix("P0", P0, (nb, nb))
+        # given covariances: symmetric, R positive definite (the innovation covariance
+        # must be invertible whatever P), Q and P0 positive semidefinite
+        self.Q = self.tuning.Q if Q is None else _covariance("Q", Q, nb, definite=False)
+        self.R = self.tuning.R if R is None else _covariance("R", R, p, definite=True)
+        self.P0 = self.tuning.P0 if P0 is None else _covariance("P0", P0, nb,
+                                                                  definite=False)
+        if name is not None and not isinstance(name, str):
+            raise TypeError(f"name must be a str or None; found {type(name).__name__}")
         # augmented model: Abar = diag(A, As), Bbar = [B; 0], Cbar = [C, Fs]
         self.Abar = np.block([[A, np.zeros((n, q))], [np.zeros((q, n)), self.As]])
         self.Bbar = np.vstack([B, np.zeros((q, B.shape[1]))])
@@ -587,7 +616,9 @@ class _AugmentedKalman:
         :meth:`batch_correct`). Returns the batch state: a :class:`BatchKalmanState`
         (``engine="batched"``) or the list of filterpy objects (``engine="filterpy"``).
         """
-        xbar0 = np.asarray(xbar0, float)
+        if isinstance(N, bool) or not isinstance(N, numbers.Integral) or N < 1:
+            raise ValueError(f"N must be the number of runs, an int >= 1; found {N!r}")
+        xbar0 = as_matrix("xbar0", xbar0)
         if xbar0.shape != (N, self.nstates):
             raise ValueError(f"xbar0 must have shape ({N}, {self.nstates}); "
                              f"found {xbar0.shape}")
@@ -603,6 +634,9 @@ class _AugmentedKalman:
         for good: its estimate is NaN from then on and the other runs go on.
         """
         y = np.asarray(y, float)
+        if y.shape != (len(filters), self.noutputs):  # O(1): the shape, not the values
+            raise ValueError(f"y must have shape ({len(filters)}, {self.noutputs}) (runs, "
+                             f"outputs); found {y.shape}")
         if isinstance(filters, BatchKalmanState):
             st = filters
             if math.isfinite(np.add.reduce(y, None)) and st.live.all():
@@ -629,6 +663,9 @@ class _AugmentedKalman:
     def batch_advance(self, filters, xhat, y, u):
         """Time update with the control ``u_k`` (N, m); returns the batch state."""
         u = np.asarray(u, float)
+        if u.shape != (len(filters), self.ninputs):
+            raise ValueError(f"u must have shape ({len(filters)}, {self.ninputs}) (runs, "
+                             f"inputs); found {u.shape}")
         if isinstance(filters, BatchKalmanState):
             st = filters
             rows = _rows(st.live)
@@ -646,8 +683,8 @@ class _AugmentedKalman:
     # one run -------------------------------------------------------------------------
     def reset(self, initial_state=None):
         """Start one filter at ``initial_state`` (default 0), cov. P0."""
-        x0 = np.zeros(self.nstates) if initial_state is None else np.asarray(
-            initial_state, float).reshape(self.nstates)
+        x0 = np.zeros(self.nstates) if initial_state is None else as_vector(
+            "initial_state", initial_state, self.nstates)
         self.filter = self._new_filter(x0)
 
     def step(self, y, u=None):
@@ -662,13 +699,15 @@ class _AugmentedKalman:
         """
         if getattr(self, "filter", None) is None:
             self.reset()
-        y = np.asarray(y, float).reshape(-1)
+        y, u = _as_step_vector("y", y), (np.zeros(self.ninputs) if u is None
+                                         else _as_step_vector("u", u))
         if y.shape != (self.noutputs,) or not np.all(np.isfinite(y)):
             raise ValueError(f"y must be a finite vector of length {self.noutputs}; "
                              f"found {y!r}")
-        u = np.zeros(self.ninputs) if u is None else np.asarray(u, float).reshape(-1)
         if u.shape != (self.ninputs,):
             raise ValueError(f"u must have length {self.ninputs}; found shape {u.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"u must be finite; found {u!r}")
         xhat = self._update(self.filter, y)
         self._predict(self.filter, u)
         return xhat
@@ -854,7 +893,9 @@ class FaultUKF(_AugmentedKalman):
     def __init__(self, sys, Fs, Dd=None, *, alpha=1.0, beta=2.0, kappa=0.0, **kwargs):
         self.alpha = positive_scalar("alpha", alpha)
         self.beta = positive_scalar("beta", beta, allow_zero=True)
-        if isinstance(kappa, bool) or not np.isfinite(kappa):
+        if isinstance(kappa, bool) or not isinstance(kappa, numbers.Real):
+            raise TypeError(f"kappa must be a real number; found {type(kappa).__name__}")
+        if not np.isfinite(kappa):
             raise ValueError(f"kappa must be a finite number; found {kappa!r}")
         self.kappa = float(kappa)
         super().__init__(sys, Fs, Dd, **kwargs)
@@ -867,6 +908,7 @@ class FaultUKF(_AugmentedKalman):
     def _check_filterpy(self):
         kalman = require("filterpy.kalman", "ekf")
         self._kalman = kalman
+        batched.merwe_weights(self.nstates, self.alpha, self.beta, self.kappa)  # checks
         self._points = kalman.MerweScaledSigmaPoints(self.nstates, alpha=self.alpha,
                                                      beta=self.beta, kappa=self.kappa)
         transition = self.transition

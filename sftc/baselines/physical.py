@@ -52,6 +52,8 @@ Examples
 True
 """
 
+import numbers
+
 import numpy as np
 
 __all__ = ["MMPFilterModel", "FD_STEP", "STATE_SCALE", "JACOBIANS"]
@@ -118,7 +120,8 @@ class MMPFilterModel:
                 raise TypeError("plant must be a physical MMP plant (sftc.casestudy.MMPPlant) "
                                 f"with step, noutputs, x_op, y_op, u_op; found "
                                 f"{type(plant).__name__} without {attr!r}")
-        if not np.isfinite(fd_step) or fd_step <= 0:
+        if isinstance(fd_step, bool) or not isinstance(fd_step, numbers.Real) \
+                or not np.isfinite(fd_step) or fd_step <= 0:
             raise ValueError(f"fd_step must be a positive finite number; found {fd_step!r}")
         if jacobian not in JACOBIANS:
             raise ValueError(f"jacobian must be one of {', '.join(map(repr, JACOBIANS))}; "
