@@ -256,6 +256,15 @@ class FaultSignal:
             )
         if not isinstance(self.kind, str):
             raise TypeError(f"kind must be a str; found {type(self.kind).__name__}")
+        if self.mode == "stuck" and not np.all((values == 0) | (values == 1)):
+            raise ValueError("values must be the 0/1 activity indicator for mode='stuck'; "
+                             f"found {values[(values != 0) & (values != 1)][0]}")
+        if not isinstance(self.params, dict):
+            raise TypeError(f"params must be a dict; found {type(self.params).__name__}")
+        if isinstance(self.intervals, (str, bytes)) or not hasattr(self.intervals,
+                                                                   "__iter__"):
+            raise TypeError("intervals must be a list of (t_on, t_off) pairs; found "
+                            f"{type(self.intervals).__name__}")
         intervals = []
         for item in self.intervals:
             try:
@@ -941,4 +950,6 @@ def make_fault(kind, timepts, seed=None, **params):
     kwargs = {**_defaults(kind, t), **params}
     if kind in _RANDOM_KINDS:
         kwargs["seed"] = seed
+    elif seed is not None:
+        as_generator(seed)  # unused by this kind, but a bad seed is still refused
     return func(t, **kwargs)

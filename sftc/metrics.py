@@ -125,6 +125,9 @@ def _alarm(alarm, n_time):
 
 
 def _intervals(intervals):
+    if isinstance(intervals, (str, bytes)) or not hasattr(intervals, "__iter__"):
+        raise TypeError("intervals must be a list of (t_on, t_off) pairs; found "
+                        f"{type(intervals).__name__}")
     out = []
     for item in intervals:
         try:
@@ -144,6 +147,26 @@ def _in_interval(t, t_on, t_off):
     if math.isfinite(t_off):
         mask &= t < t_off - _TIME_TOL
     return mask
+
+
+def _values(name_a, a, name_b, b):
+    """Two arrays of numbers of broadcastable shapes, else an error naming them."""
+    out = []
+    for name, value in ((name_a, a), (name_b, b)):
+        if value is None or isinstance(value, (str, bytes)):
+            raise TypeError(f"{name} must be a number or an array of numbers; found "
+                            f"{type(value).__name__}")
+        try:
+            out.append(np.asarray(value, dtype=float))
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be a number or an array of numbers; found "
+                            f"{type(value).__name__}") from None
+    try:
+        np.broadcast_shapes(out[0].shape, out[1].shape)
+    except ValueError:
+        raise ValueError(f"{name_a} and {name_b} must have broadcastable shapes; found "
+                         f"{out[0].shape} and {out[1].shape}") from None
+    return out
 
 
 def _durations(t):
@@ -289,8 +312,7 @@ def performance(e_ckmax, e_smax):
     >>> round(performance(0.35, 1.75), 6)
     80.0
     """
-    num = np.asarray(e_ckmax, dtype=float)
-    den = np.asarray(e_smax, dtype=float)
+    num, den = _values("e_ckmax", e_ckmax, "e_smax", e_smax)
     if not np.all(np.isfinite(num)):
         raise ValueError(f"e_ckmax must be finite; found {num}")
     if not np.all(np.isfinite(den)) or np.any(den <= 0):
@@ -322,8 +344,10 @@ def implied_e_smax(e_ckmax, perf):
     >>> implied_e_smax(t2["e_ckmax"], t2["performance"]).round(3).tolist()
     [1.505, 0.933, 1.654, 1.0]
     """
-    num = np.asarray(e_ckmax, dtype=float)
-    p = np.asarray(perf, dtype=float)
+    num, p = _values("e_ckmax", e_ckmax, "perf", perf)
+    for name, arr in (("e_ckmax", num), ("perf", p)):
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite; found {arr}")
     if np.any(p == 100):
         raise ValueError("perf must differ from 100 (e_smax would be infinite)")
     return _out(num / (1.0 - p / 100.0))
@@ -454,6 +478,9 @@ def window_metrics(timepts, y_r, x_true, y_ck, s, s_hat=None, windows=None):
             f"all (N, T) arguments must have the same N; found N in {sorted(runs)}"
         )
     windows = PAPER_WINDOWS if windows is None else windows
+    if isinstance(windows, (str, bytes)) or not hasattr(windows, "__iter__"):
+        raise TypeError("windows must be a list of (t0, t1) pairs; found "
+                        f"{type(windows).__name__}")
     out = []
     for item in windows:
         try:

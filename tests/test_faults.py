@@ -240,3 +240,22 @@ def test_make_fault_errors():
         F.make_fault("bias", T10, amplitude=1.0)
     with pytest.raises(TypeError, match="kind must be a str"):
         F.make_fault(3, T10)
+
+
+def test_fault_signal_and_make_fault_refuse_bad_fields():
+    t = np.arange(5.0)
+    with pytest.raises(TypeError, match="intervals must be a list of .* found NoneType"):
+        F.FaultSignal([0.0, 1.0], None, "b")
+    with pytest.raises(TypeError, match="params must be a dict; found list"):
+        F.FaultSignal([0.0, 1.0], [], "b", params=[1])
+    # 0.5 was taken as "active" by apply
+    with pytest.raises(ValueError, match="values must be the 0/1 activity indicator for "
+                                         "mode='stuck'; found 0.5"):
+        F.FaultSignal([0.0, 0.5], [], "b", mode="stuck")
+    # a bad seed was ignored by the deterministic kinds
+    with pytest.raises(TypeError, match="seed must be an int >= 0.* found str"):
+        F.make_fault("bias", t, seed="a")
+    with pytest.raises(ValueError, match="seed must be a non-negative int; found -1"):
+        F.make_fault("ramp", t, seed=-1)
+    assert F.make_fault("bias", t, seed=3).values.tolist() == \
+        F.make_fault("bias", t).values.tolist()

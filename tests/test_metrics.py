@@ -237,3 +237,31 @@ def test_missed_detection():
     assert batch.tolist() == [False, True]
     with pytest.raises(TypeError, match="intervals must be a list of"):
         M.missed_detection(t, np.zeros(10), [3.0])
+
+
+def test_bad_scalars_and_lists_are_refused_naming_the_argument():
+    t = np.arange(0, 1.0001, 0.01)
+    y = np.sin(t)
+    s = np.where(t > 0.3, 1.0, 0.0)
+    alarm = t > 0.5
+    # were numpy's "could not convert string to float" / "could not be broadcast"
+    with pytest.raises(TypeError, match="e_ckmax must be a number or an array of numbers; "
+                                        "found str"):
+        M.performance("a", 1.0)
+    with pytest.raises(TypeError, match="perf must be a number or an array of numbers"):
+        M.implied_e_smax(1.0, "a")
+    with pytest.raises(ValueError, match=r"e_ckmax and e_smax must have broadcastable "
+                                         r"shapes; found \(2,\) and \(3,\)"):
+        M.performance([1.0, 2.0], [1.0, 2.0, 3.0])
+    # were silent NaN / -0.0
+    with pytest.raises(ValueError, match="e_ckmax must be finite"):
+        M.implied_e_smax(math.nan, 10.0)
+    with pytest.raises(ValueError, match="perf must be finite"):
+        M.implied_e_smax(1.0, math.inf)
+    # were "'NoneType' object is not iterable"
+    with pytest.raises(TypeError, match="intervals must be a list of .* found NoneType"):
+        M.false_alarm_rate(t, alarm, None)
+    with pytest.raises(TypeError, match="intervals must be a list of .* found int"):
+        M.missed_detection(t, alarm, 5)
+    with pytest.raises(TypeError, match="windows must be a list of .* found int"):
+        M.window_metrics(t, y, y, y, s, windows=5)

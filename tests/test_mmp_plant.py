@@ -776,3 +776,22 @@ def test_formula_16_does_not_give_the_printed_matrix():
     assert zoh.B[0, 0] == pytest.approx(20.0 * 1e-3, rel=1e-9)
     # with the default parameters the ZOH gives the printed A_k[2, 2] too
     assert mmp_paper_formula_model(P, method="zoh").A[2, 2] == pytest.approx(0.2311, abs=2e-4)
+
+
+def test_public_helpers_refuse_bad_arguments_naming_them():
+    from sftc.plants.mmp import mmp_step, mmp_valve_flows
+
+    # were numpy's conversion error and silent NaN flows
+    with pytest.raises(TypeError, match=r"P_h must be a number or an array of numbers \[Pa\]; "
+                                        r"found str"):
+        mmp_valve_flows("x", 1e5)
+    with pytest.raises(ValueError, match="P_r must be finite"):
+        mmp_valve_flows(1e5, np.nan)
+    with pytest.raises(ValueError, match=r"P_h and P_r must have broadcastable shapes"):
+        mmp_valve_flows(np.zeros(2), np.zeros(3))
+    with pytest.raises(TypeError, match="name must be a str; found int"):
+        mmp_physical_model(name=3)
+    x0, _ = mmp_equilibrium(position=1.5e-3)
+    # "no" was truthy: the retries were returned
+    with pytest.raises(TypeError, match="return_retries must be True or False; found 'no'"):
+        mmp_step(x0, 0.0, return_retries="no")

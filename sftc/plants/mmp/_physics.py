@@ -158,6 +158,20 @@ def _as_states(x, name="x"):
     return arr
 
 
+def _as_pressure(value, name):
+    """Return a pressure [Pa] (a number or an array) as a finite float array."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{name} must be a number or an array of numbers [Pa]; "
+            f"found {type(value).__name__}"
+        ) from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite; found non-finite entries")
+    return arr
+
+
 def _as_inputs(value, name, x):
     """Return an input as a float array of shape () (1-D x) or (N,) (2-D x)."""
     try:
@@ -228,8 +242,12 @@ def mmp_valve_flows(P_h, P_r, params=None):
     (True, True)
     """
     p = _check_params(params)
-    P_h = np.asarray(P_h, dtype=float)
-    P_r = np.asarray(P_r, dtype=float)
+    P_h, P_r = _as_pressure(P_h, "P_h"), _as_pressure(P_r, "P_r")
+    try:
+        np.broadcast_shapes(P_h.shape, P_r.shape)
+    except ValueError:
+        raise ValueError(f"P_h and P_r must have broadcastable shapes; found {P_h.shape} "
+                         f"and {P_r.shape}") from None
     Q1, Q2, Q3, Q4 = _valve_flows(P_h, P_r, p)
     return tuple(np.broadcast_arrays(Q1, Q2, Q3, Q4))
 
@@ -466,6 +484,8 @@ def mmp_physical_model(params=None, outputs=("position",), name="mmp"):
 
     p = _check_params(params)
     outputs = _check_outputs(outputs)
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a str; found {type(name).__name__}")
     idx = np.array([OUTPUT_NAMES[o] for o in outputs])
 
     def updfcn(t, x, u, params):

@@ -441,6 +441,8 @@ def mmp_step(x, omega, d=0.0, params=None, Ts=1e-3, substeps=DEFAULT_SUBSTEPS,
     _check_step_options(Ts, substeps, method)
     max_halvings = _check_halvings(max_halvings)
     compiled = _use_compiled(backend)
+    if not isinstance(return_retries, (bool, np.bool_)):
+        raise TypeError(f"return_retries must be True or False; found {return_retries!r}")
     xa = _as_states(x)
     w = _as_inputs(omega, "omega", xa)
     dd = _as_inputs(d, "d", xa)
