@@ -96,6 +96,20 @@ def isolation_metrics(timepts, isolated, s, faulty, onset):
     >>> m["isolated_correctly"], m["time_to_isolate"], m["isolation_accuracy"]
     (True, 0.0, 1.0)
     """
+    from .faults import _as_timepts, _real
+
+    timepts = _as_timepts(timepts)
+    T = timepts.shape[0]
+    isolated = np.asarray(isolated)
+    if isolated.shape != (T,) or not np.issubdtype(isolated.dtype, np.integer):
+        raise ValueError(f"isolated must be {T} ints (as timepts), -1 for none; found "
+                         f"shape {isolated.shape}, dtype {isolated.dtype}")
+    s = np.asarray(s, float)
+    if s.shape != (T,):
+        raise ValueError(f"s must have shape ({T},) (as timepts); found {s.shape}")
+    if isinstance(faulty, bool) or not isinstance(faulty, (int, np.integer)) or faulty < 0:
+        raise ValueError(f"faulty must be a sensor index, an int >= 0; found {faulty!r}")
+    onset = _real("onset", onset)
     on = (s != 0) & (timepts >= onset)
     iso_on = isolated[on]
     named = iso_on[iso_on >= 0]

@@ -462,3 +462,25 @@ def test_make_fault_defaults_are_what_the_campaign_randomises():
     fixed = cp._draw_fault(tiny(t_final=1.0, randomize_faults=False), c.fault_spec("bias"),
                            0, t)
     np.testing.assert_array_equal(fixed.values, make_fault("bias", t).values)
+
+
+def test_campaign_helpers_refuse_bad_arguments(tmp_path):
+    c = tiny(estimators=("none",), faults=("bias",), seeds=1)
+    # faulty_sensor(1.5) was sensor 1 (int(1.5)); True was seed 1
+    with pytest.raises(ValueError, match="seed must be a non-negative int; found 1.5"):
+        cp.faulty_sensor(1.5)
+    with pytest.raises(ValueError, match="p must be the number of sensors, an int >= 1"):
+        cp.faulty_sensor(0, 0)
+    # were a KeyError and an AttributeError
+    with pytest.raises(ValueError, match="estimator must be one of .* found 'foo'"):
+        cp.simulate_run(c, "paper", "foo", "bias", 0)
+    with pytest.raises(TypeError, match="campaign must be a Campaign; found dict"):
+        cp.simulate_run({}, "paper", "none", "bias", 0)
+    with pytest.raises(TypeError, match="estimator must implement the batch interface .* "
+                                        "found str"):
+        cp.estimator_cost("ekf")
+    # an int path is a file descriptor to open(): write_csv(rows, 5) wrote to fd 5
+    with pytest.raises(TypeError, match="path must be a file name .* found int"):
+        cp.write_csv([], 5)
+    with pytest.raises(TypeError, match="path must be a file name .* found int"):
+        cp.write_json([], 5)

@@ -69,3 +69,18 @@ def test_bad_arguments_are_refused_before_the_design():
         build_triplex(substeps=0)
     with pytest.raises(TypeError, match="params must be an MMPParameters or None; found int"):
         triplex_model(params=5)
+
+
+
+def test_isolation_metrics_refuses_bad_arguments():
+    t = np.arange(6) * 0.1
+    s = np.array([0, 0, 1, 1, 1, 0.0])
+    with pytest.raises(ValueError, match=r"isolated must be 6 ints \(as timepts\)"):
+        isolation_metrics(t, np.array([-1, 2]), s, 2, 0.2)  # was an IndexError
+    with pytest.raises(ValueError, match=r"s must have shape \(6,\)"):
+        isolation_metrics(t, np.full(6, -1), s[:4], 2, 0.2)
+    with pytest.raises(ValueError, match="faulty must be a sensor index, an int >= 0; "
+                                         "found -1"):
+        isolation_metrics(t, np.full(6, -1), s, -1, 0.2)
+    with pytest.raises(ValueError, match="onset must be finite; found nan"):
+        isolation_metrics(t, np.full(6, -1), s, 2, float("nan"))

@@ -4,6 +4,7 @@ Part of :mod:`sftc.campaign`, which re-exports the public names.
 """
 
 import math
+import numbers
 import time
 import traceback
 
@@ -14,6 +15,7 @@ from ._injector import SensorFaultInjector
 from ._guard import _GuardedPlant
 from ._estimators import ISOLATING_CONFIGS
 from ._spec import RESULT_FIELDS, Campaign, _draw_fault  # noqa: F401  (Campaign: doctests)
+from ._spec import _seq
 
 #: time (s) at the start of each run excluded from the measured false-alarm rate of an
 #: isolating bank (the members' start-up transient), as in :func:`sftc.triplex.run_triplex`
@@ -106,7 +108,17 @@ def faulty_sensor(seed, p=3):
     >>> [faulty_sensor(s) for s in range(6)]
     [2, 1, 2, 2, 2, 2]
     """
+    _nonneg_int("seed", seed)
+    if isinstance(p, bool) or not isinstance(p, numbers.Integral) or p < 1:
+        raise ValueError(f"p must be the number of sensors, an int >= 1; found {p!r}")
     return int(np.random.default_rng(int(seed)).integers(p))
+
+
+def _nonneg_int(name, value):
+    """``value`` as an int >= 0, else an error naming it (internal)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+        raise ValueError(f"{name} must be a non-negative int; found {value!r}")
+    return int(value)
 
 
 # --------------------------------------------------------------------------- one batch
@@ -445,6 +457,11 @@ def simulate_run(campaign, config, estimator, fault, seed):
     >>> out["metrics"]["fault_rmse"] < 1e-3
     True
     """
+    if not isinstance(campaign, Campaign):
+        raise TypeError(f"campaign must be a Campaign; found {type(campaign).__name__}")
+    if estimator not in _FACTORIES:
+        raise ValueError(f"estimator must be one of {', '.join(map(repr, _FACTORIES))}; "
+                         f"found {estimator!r}")
     cfg = _configuration(config, campaign.substeps)
     est = _FACTORIES[estimator](cfg, campaign)
     spec = campaign.fault_spec(fault)
@@ -504,7 +521,8 @@ def bank_records(campaign, config="triplex", fault=None, seeds=None):
     if not isinstance(campaign, Campaign):
         raise TypeError(f"campaign must be a Campaign; found {type(campaign).__name__}")
     fault = campaign.faults[0].name if fault is None else fault
-    seeds = campaign.seeds if seeds is None else tuple(int(s) for s in seeds)
+    seeds = campaign.seeds if seeds is None else tuple(
+        _nonneg_int("seeds[i]", s) for s in _seq("seeds", seeds))
     cfg = _configuration(config, campaign.substeps)
     est = _FACTORIES["uio-bank"](cfg, campaign)
     t, ref, drawn, failures = _signals(campaign, cfg, campaign.fault_spec(fault), seeds)
@@ -544,7 +562,15 @@ def estimator_cost(estimator, *, N=1, steps=2000, seed=0):
     >>> estimator_cost(ekf, steps=50) > 0
     True
     """
-    rng = np.random.default_rng(seed)
+    for attr in ("plant_C", "Fs", "batch_start", "batch_correct", "batch_advance"):
+        if not hasattr(estimator, attr):
+            raise TypeError("estimator must implement the batch interface (an estimator "
+                            f"object such as FaultEKF, with {attr!r}); found "
+                            f"{type(estimator).__name__}")
+    for name, value in (("N", N), ("steps", steps)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+            raise ValueError(f"{name} must be an int >= 1; found {value!r}")
+    rng = np.random.default_rng(_nonneg_int("seed", seed))
     nb = estimator.plant_C.shape[1] + np.asarray(estimator.Fs).shape[1]
     p = estimator.plant_C.shape[0]
     m = getattr(estimator, "ninputs", 1)

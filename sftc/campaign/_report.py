@@ -6,6 +6,7 @@ Part of :mod:`sftc.campaign`, which re-exports the public names.
 import csv
 import json
 import math
+import os
 
 import numpy as np
 
@@ -166,6 +167,14 @@ def _json_safe(obj):
     return obj
 
 
+def _check_path(path):
+    """``path`` as a file name (str or os.PathLike): an int is refused, open() would
+    take it for a file descriptor (internal)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a file name (str or os.PathLike); found "
+                        f"{type(path).__name__}")
+
+
 def write_json(results, path, *, campaign=None, extra=None):
     """Write the summary and the runs as JSON (NaN as null).
 
@@ -192,6 +201,7 @@ def write_json(results, path, *, campaign=None, extra=None):
                                seeds=list(campaign.seeds))
     if extra:
         doc.update(extra)
+    _check_path(path)
     with open(path, "w") as fh:
         json.dump(_json_safe(doc), fh, indent=1)
     return path
@@ -211,6 +221,7 @@ def write_csv(results, path):
     >>> [(r["seed"], r["status"]) for r in read_csv(path)]
     [(0, 'ok'), (1, 'ok')]
     """
+    _check_path(path)
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(RESULT_FIELDS), extrasaction="ignore")
         w.writeheader()
