@@ -260,11 +260,12 @@ def residual_covariance(observer, noise_cov, disturbance_cov=None):
         if nd == 0:
             raise ValueError("disturbance_cov was given but the observer has no Dd "
                              "(design it with Dd=...); found Dd with 0 columns")
+        if isinstance(disturbance_cov, (bool, np.bool_, str, bytes)):
+            raise TypeError(f"disturbance_cov must be a covariance ({nd} x {nd} matrix, or "
+                            f"a variance); found {type(disturbance_cov).__name__}")
         Qd = as_matrix("disturbance_cov", np.atleast_2d(disturbance_cov) if np.ndim(
             disturbance_cov) < 2 else disturbance_cov, (nd, nd))
-        if np.linalg.eigvalsh((Qd + Qd.T) / 2)[0] < 0:
-            raise ValueError("disturbance_cov must be positive semidefinite; found a "
-                             "negative eigenvalue")
+        check_covariance("disturbance_cov", Qd, definite=False)
     P = _state_covariance(F, Bv, Bd, R, Qd)
     S = Cr @ P @ Cr.T + Dv @ R @ Dv.T
     return (S + S.T) / 2

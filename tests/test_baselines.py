@@ -280,6 +280,13 @@ def test_bad_single_run_and_batch_inputs_are_refused(two_sensor_sys):
         ekf.batch_correct(st, np.zeros((2, 3)))
     with pytest.raises(ValueError, match=r"u must have shape \(2, 1\)"):
         ekf.batch_advance(st, None, None, np.zeros((3, 1)))
+    # a bad Dd was ignored when the observer's descriptor has its own
+    import sftc
+
+    obs = sftc.design_uio(ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1),
+                          Fs=[[1.0], [0.0]], Dd=[[1.0]], region=sftc.Disk(0.0, 0.5))
+    with pytest.raises(TypeError, match="Dd must be a real matrix .* found str"):
+        FaultEKF.from_observer(obs, Dd="x")
     # the tuning rule alone accepted more faults than outputs
     with pytest.raises(ValueError, match="Fs must have at most p = 2 columns"):
         kalman_tuning(two_sensor_sys, np.eye(2, 3))

@@ -484,3 +484,19 @@ def test_campaign_helpers_refuse_bad_arguments(tmp_path):
         cp.write_csv([], 5)
     with pytest.raises(TypeError, match="path must be a file name .* found int"):
         cp.write_json([], 5)
+
+
+def test_fault_injector_refuses_bad_arguments():
+    from sftc.faults import bias
+
+    t = np.arange(5.0)
+    with pytest.raises(TypeError, match=r"faults\[0\] must be a FaultSignal; found int"):
+        cp.SensorFaultInjector([1], [[1.0]])  # was an AttributeError
+    inj = cp.SensorFaultInjector([bias(t, 1.0, 1.0)], [[1.0]])
+    state = inj.start()
+    # a (1, 2) measurement for one sensor was returned faulty on both columns
+    with pytest.raises(ValueError, match=r"y must have shape \(1, 1\) \(runs, sensors\); "
+                                         r"found \(1, 2\)"):
+        inj.step(0, np.array([[1.0, 2.0]]), state)
+    with pytest.raises(IndexError, match=r"k must be a step in \[0, 4\]; found 10"):
+        inj.step(10, np.array([[1.0]]), state)

@@ -61,6 +61,14 @@ def test_residual_covariance_with_a_disturbance():
     r = obs.estimate(y, np.zeros((1, T))).outputs[-2:, 100:]
     np.testing.assert_allclose(np.cov(r), S1, atol=0.03 * S1.max())
     assert S1[1, 1] > 1.5 * S0[1, 1]
+    obs_d = sftc.design_uio(sys, Fs=[[1.0], [0.0]], Dd=[[1.0]], region=sftc.Disk(0.0, 0.5))
+    # True was taken as a variance of 1; a string was "found ndarray"
+    with pytest.raises(TypeError, match="disturbance_cov must be a covariance .* found bool"):
+        sftc.residual_covariance(obs_d, 0.01, disturbance_cov=True)
+    with pytest.raises(TypeError, match="disturbance_cov must be a covariance .* found str"):
+        sftc.residual_covariance(obs_d, 0.01, disturbance_cov="x")
+    with pytest.raises(ValueError, match="disturbance_cov must be positive semidefinite"):
+        sftc.residual_covariance(obs_d, 0.01, disturbance_cov=-1.0)
     with pytest.raises(ValueError, match="disturbance_cov was given but the observer has "
                                          "no Dd"):
         sftc.residual_covariance(sftc.design_uio(sys, Fs=[[1.0], [0.0]]), 0.01,

@@ -405,6 +405,8 @@ class _AugmentedKalman:
             raise TypeError("observer must have a descriptor (an UnknownInputObserver); "
                             f"found {type(observer).__name__}")
         sys = ct.ss(d.plant_A, d.plant_B, d.plant_C, np.zeros_like(d.D), dt=d.dt)
+        if Dd is not None:  # checked even when the descriptor's Dd is used instead
+            as_matrix("Dd", Dd, (d.plant_A.shape[0], None), allow_empty=True)
         if d.plant_Dd.size and np.any(d.plant_Dd):
             Dd = d.plant_Dd
         if getattr(observer, "nonlinearity", None) is not None:

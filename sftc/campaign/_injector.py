@@ -51,9 +51,18 @@ class SensorFaultInjector:
 
         self.Fs = as_matrix("Fs", Fs)
         p, q = self.Fs.shape
+        from ..faults import FaultSignal
+
+        if isinstance(faults, (str, bytes)) or not hasattr(faults, "__iter__"):
+            raise TypeError("faults must be a sequence of FaultSignal (one per run); found "
+                            f"{type(faults).__name__}")
         faults = list(faults)
         if not faults:
             raise ValueError("faults must hold one FaultSignal per run; found none")
+        for i, f in enumerate(faults):
+            if not isinstance(f, FaultSignal):
+                raise TypeError(f"faults[{i}] must be a FaultSignal; found "
+                                f"{type(f).__name__}")
         modes = {f.mode for f in faults}
         if len(modes) != 1:
             raise ValueError(f"all faults of a batch must share one mode; found {sorted(modes)}")
@@ -107,6 +116,11 @@ class SensorFaultInjector:
         >>> float(y[0, 0]), float(s[0, 0])        # held at 20, i.e. -10 additive
         (20.0, -10.0)
         """
+        if not 0 <= k < self.T:  # O(1) checks: this runs at every step
+            raise IndexError(f"k must be a step in [0, {self.T - 1}]; found {k!r}")
+        if np.shape(y) != (self.N, self.Fs.shape[0]):
+            raise ValueError(f"y must have shape ({self.N}, {self.Fs.shape[0]}) (runs, "
+                             f"sensors); found {np.shape(y)}")
         v = self.values[:, k]
         if self.mode == "additive":
             yf = y + v[:, None] * self.Fs[:, 0] if self.Fs.shape[1] == 1 else y + \
