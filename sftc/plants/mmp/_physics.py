@@ -158,15 +158,20 @@ def _as_states(x, name="x"):
     return arr
 
 
-def _as_pressure(value, name):
-    """Return a pressure [Pa] (a number or an array) as a finite float array."""
+def _numbers(value, name, unit=""):
+    """Return ``value`` as a float array; TypeError naming ``name`` if it is not numbers."""
     try:
-        arr = np.asarray(value, dtype=float)
+        return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise TypeError(
-            f"{name} must be a number or an array of numbers [Pa]; "
+            f"{name} must be a number or an array of numbers{unit}; "
             f"found {type(value).__name__}"
         ) from None
+
+
+def _as_pressure(value, name):
+    """Return a pressure [Pa] (a number or an array) as a finite float array."""
+    arr = _numbers(value, name, " [Pa]")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite; found non-finite entries")
     return arr
@@ -174,13 +179,7 @@ def _as_pressure(value, name):
 
 def _as_inputs(value, name, x):
     """Return an input as a float array of shape () (1-D x) or (N,) (2-D x)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(
-            f"{name} must be a number or an array of numbers; "
-            f"found {type(value).__name__}"
-        ) from None
+    arr = _numbers(value, name)
     if x.ndim == 1:
         if arr.ndim != 0:
             raise ValueError(
