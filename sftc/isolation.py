@@ -398,7 +398,8 @@ class IsolationResult:
                 or hypothesis < 0 or (h is not None and hypothesis >= h):
             raise ValueError(f"hypothesis must be a member index, an int in "
                              f"[0, {'h' if h is None else h - 1}]; found {hypothesis!r}")
-        idx = np.flatnonzero((self.isolated == hypothesis) & (self.timepts >= _time("t0", t0)))
+        t0 = _time("t0", t0)
+        idx = np.flatnonzero((self.isolated == hypothesis) & (self.timepts >= t0))
         return float(self.timepts[idx[0]] - t0) if idx.size else float("nan")
 
 

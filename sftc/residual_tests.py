@@ -762,7 +762,8 @@ def roc(free_scores, fault_scores, factors=None):
         factors = np.geomspace(lo, hi, 200)
     factors = _scores("factors", factors)
     if factors.ndim != 1 or factors.size == 0:
-        raise ValueError(f"factors must be a non-empty 1-D array; found shape {factors.shape}")
+        raise ValueError("factors must be a non-empty 1-D array; found shape "
+                         f"{factors.shape}")
     flat = np.sort(free.ravel())
     fa = 1.0 - np.searchsorted(flat, factors, side="right") / flat.size
     det = np.mean(peak[None, :] > factors[:, None], axis=1)

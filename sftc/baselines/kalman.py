@@ -53,7 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import as_matrix, as_vector, check_covariance, positive_scalar
+from .._validate import (as_matrix, as_vector, check_covariance, check_name,
+                         positive_scalar)
 from ..exceptions import require
 from . import _batched_kernels, batched
 
@@ -370,8 +371,7 @@ class _AugmentedKalman:
         self.R = self.tuning.R if R is None else _covariance("R", R, p, definite=True)
         self.P0 = self.tuning.P0 if P0 is None else _covariance("P0", P0, nb,
                                                                   definite=False)
-        if name is not None and not isinstance(name, str):
-            raise TypeError(f"name must be a str or None; found {type(name).__name__}")
+        check_name(name)
         # augmented model: Abar = diag(A, As), Bbar = [B; 0], Cbar = [C, Fs]
         self.Abar = np.block([[A, np.zeros((n, q))], [np.zeros((q, n)), self.As]])
         self.Bbar = np.vstack([B, np.zeros((q, B.shape[1]))])

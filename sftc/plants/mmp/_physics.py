@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from ..._validate import check_name
 from ._numerics import _FD_FLOOR, _SQRT_2E
 from ._parameters import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES, _check_params
 
@@ -483,8 +484,7 @@ def mmp_physical_model(params=None, outputs=("position",), name="mmp"):
 
     p = _check_params(params)
     outputs = _check_outputs(outputs)
-    if not isinstance(name, str):
-        raise TypeError(f"name must be a str; found {type(name).__name__}")
+    check_name(name, allow_none=False)
     idx = np.array([OUTPUT_NAMES[o] for o in outputs])
 
     def updfcn(t, x, u, params):
