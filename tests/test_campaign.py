@@ -500,3 +500,20 @@ def test_fault_injector_refuses_bad_arguments():
         inj.step(0, np.array([[1.0, 2.0]]), state)
     with pytest.raises(IndexError, match=r"k must be a step in \[0, 4\]; found 10"):
         inj.step(10, np.array([[1.0]]), state)
+
+
+def test_run_metrics_refuses_bad_arguments():
+    c = tiny(estimators=("uio",), faults=("bias",), seeds=1)
+    out = cp.simulate_run(c, "paper", "uio", "bias", 0)
+    args = (out["timepts"], out["signals"])
+    # run=-1 silently took the last row; run=5 was an IndexError
+    with pytest.raises(ValueError, match=r"run must be a row of signals, an int in "
+                                         r"\[0, 0\]; found -1"):
+        cp.run_metrics(*args, -1, out["fault"], out["true_fault"])
+    with pytest.raises(TypeError, match="fault_signal must be a FaultSignal; found "
+                                        "NoneType"):
+        cp.run_metrics(*args, 0, None, out["true_fault"])
+    with pytest.raises(ValueError, match=r"true_fault must have shape \(1, 301\)"):
+        cp.run_metrics(*args, 0, out["fault"], np.zeros((1, 5)))
+    with pytest.raises(TypeError, match="estimated must be True or False; found 'no'"):
+        cp.run_metrics(*args, 0, out["fault"], out["true_fault"], estimated="no")

@@ -229,6 +229,14 @@ def run_metrics(timepts, signals, run, fault_signal, true_fault, *, grace=0.0,
     """
     from .. import metrics
 
+    from ..faults import FaultSignal
+
+    N = signals.reference.shape[0]
+    if isinstance(run, bool) or not isinstance(run, numbers.Integral) or not 0 <= run < N:
+        raise ValueError(f"run must be a row of signals, an int in [0, {N - 1}]; found "
+                         f"{run!r}")
+    if not isinstance(estimated, (bool, np.bool_)):
+        raise TypeError(f"estimated must be True or False; found {estimated!r}")
     ref, pos = signals.reference[run], signals.position[run]
     out = {"tracking_rmse": float(metrics.tracking_rms(timepts, ref, pos)),
            "tracking_max": float(metrics.tracking_max(timepts, ref, pos))}
@@ -236,6 +244,12 @@ def run_metrics(timepts, signals, run, fault_signal, true_fault, *, grace=0.0,
         out.update(fault_rmse=math.nan, fault_max_error=math.nan, detection_delay=math.nan,
                    false_alarm_rate=math.nan, missed_detection=math.nan)
         return out
+    if not isinstance(fault_signal, FaultSignal):
+        raise TypeError(f"fault_signal must be a FaultSignal; found "
+                        f"{type(fault_signal).__name__}")
+    if np.shape(true_fault) != signals.shat[run].shape:
+        raise ValueError(f"true_fault must have shape {signals.shat[run].shape} (as the "
+                         f"run's fault estimate); found {np.shape(true_fault)}")
     err = signals.shat[run] - true_fault
     alarm = signals.alarm[run]
     intervals = [iv for iv in fault_signal.intervals
