@@ -96,6 +96,18 @@ def positive_scalar(name, value, *, allow_zero=False, allow_none=False):
     return value
 
 
+def as_int(name, value, minimum=1, allow_none=False):
+    """``value`` as an int >= ``minimum`` (or None if allowed), else an error naming it.
+    numpy integers count; bools do not."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
+            or value < minimum:
+        raise ValueError(f"{name} must be an int >= {minimum}"
+                         f"{' or None' if allow_none else ''}; found {value!r}")
+    return int(value)
+
+
 def check_covariance(name, M, *, definite=True):
     """Return the symmetric part of the square matrix ``M`` after checking that it is
     symmetric and positive definite (``definite``) or semidefinite."""

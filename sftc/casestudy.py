@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import metrics
+from ._validate import as_int
 from .pid import PAPER_GAINS
 from .scenario import PAPER_WINDOWS, paper_scenario
 from .simulate import LinearPlant, simulate_closed_loop
@@ -118,9 +119,7 @@ class MMPPlant:
         self._mmp = mmp
         self.params = _check_params(params)
         self.substeps = _check_substeps(substeps) or mmp.DEFAULT_SUBSTEPS
-        if isinstance(nsensors, bool) or not isinstance(nsensors, numbers.Integral) \
-                or nsensors < 1:
-            raise ValueError(f"nsensors must be an int >= 1; found {nsensors!r}")
+        nsensors = as_int("nsensors", nsensors)
         self.retries = 0
         self._checked = None  # (params, substeps) whose options have been checked
         self.nstates = 4

@@ -64,7 +64,7 @@ import math
 
 import numpy as np
 
-from ._validate import as_matrix, check_choice, check_covariance, positive_scalar
+from ._validate import as_int, as_matrix, check_choice, check_covariance, positive_scalar
 
 __all__ = ["residual_covariance", "residual_model", "Detector", "Calibration",
            "calibrate", "chi2_threshold", "cusum_threshold", "glr_threshold", "TESTS",
@@ -86,17 +86,6 @@ def check_false_alarm(false_alarm, name="false_alarm"):
     return a
 
 
-def _count(name, value, minimum=1, allow_none=False):
-    """``value`` as an int >= ``minimum`` (or None if allowed), else an error naming it."""
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
-            or value < minimum:
-        raise ValueError(f"{name} must be an int >= {minimum}"
-                         f"{' or None' if allow_none else ''}; found {value!r}")
-    return int(value)
-
-
 def _threshold_args(beta, df, drift=None, window=None):
     """Check the arguments of the threshold approximations (internal)."""
     check_false_alarm(beta, "beta")
@@ -104,7 +93,7 @@ def _threshold_args(beta, df, drift=None, window=None):
     if drift is not None:
         positive_scalar("drift", drift)
     if window is not None:
-        _count("window", window)
+        as_int("window", window)
 
 
 def check_noise_cov(noise_cov, p, name="noise_cov"):
@@ -682,8 +671,8 @@ def calibrate(bank, noise_cov, false_alarm, test="cusum", *, runs=20, length=20_
     false_alarm = check_false_alarm(false_alarm)
     test = check_choice("test", test, ("chi2", "cusum", "glr"))
     opts = _stat_options(test, shift, window)
-    runs, length = _count("runs", runs), _count("length", length)
-    burn_in = _count("burn_in", burn_in, minimum=0, allow_none=True)
+    runs, length = as_int("runs", runs), as_int("length", length)
+    burn_in = as_int("burn_in", burn_in, minimum=0, allow_none=True)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be an int >= 0; found {seed!r}")
     members = bank.members

@@ -10,6 +10,7 @@ import traceback
 
 import numpy as np
 
+from .._validate import as_int
 from ._estimators import _FACTORIES
 from ._injector import SensorFaultInjector
 from ._guard import _GuardedPlant
@@ -581,9 +582,7 @@ def estimator_cost(estimator, *, N=1, steps=2000, seed=0):
             raise TypeError("estimator must implement the batch interface (an estimator "
                             f"object such as FaultEKF, with {attr!r}); found "
                             f"{type(estimator).__name__}")
-    for name, value in (("N", N), ("steps", steps)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-            raise ValueError(f"{name} must be an int >= 1; found {value!r}")
+    as_int("N", N), as_int("steps", steps)
     rng = np.random.default_rng(_nonneg_int("seed", seed))
     nb = estimator.plant_C.shape[1] + np.asarray(estimator.Fs).shape[1]
     p = estimator.plant_C.shape[0]

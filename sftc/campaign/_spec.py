@@ -7,7 +7,6 @@ constants.
 import hashlib
 import json
 import math
-import numbers
 import zlib
 from dataclasses import asdict, dataclass, field
 
@@ -275,11 +274,9 @@ class Campaign:
             val = getattr(self, name)
             if not isinstance(val, (bool, np.bool_)):
                 raise TypeError(f"{name} must be a bool (True or False); found {val!r}")
-        sub = self.substeps
-        if sub is not None and (isinstance(sub, bool) or not isinstance(sub, numbers.Integral)
-                                or sub < 1):
-            raise ValueError(f"substeps must be None (the plant's default) or an int >= 1; "
-                             f"found {sub!r}")
+        from ..casestudy import _check_substeps
+
+        _check_substeps(self.substeps)
         # let Scenario check dt, t_final (finite, positive, t_final a multiple of dt), gap,
         # amplitude, noise
         Scenario(dt=self.dt, t_final=self.t_final, gap=self.gap,
