@@ -185,12 +185,14 @@ class MMPPlant:
 
         The tangent of the stepper's SDIRK2 sub-steps (those it took, halvings
         included): per stage ``dY = (I - g h J_f(Y))^-1 dc`` with ``J_f`` the
-        forward-difference Jacobian of the right-hand side at the converged stage, the
-        matrix the stepper's Newton iteration uses. The compiled stepper and the numpy
-        reference (``backend``, as for :func:`sftc.plants.mmp.mmp_step`) compute the
-        same states (bitwise those of :meth:`step`) and the same Jacobians to the rounding
-        of forward differences (which amplify the backends' few-ulp differences by
-        ``1 / sqrt(eps)``: 1e-7 relative per column, up to 1e-4 at a valve's kink).
+        Jacobian of the right-hand side at the converged stage by central differences
+        of relative step 1e-6 (the Newton iteration's own matrix, forward differences
+        of step sqrt(eps), would carry 1e-7 of rounding noise into the Jacobian). The
+        compiled stepper and the numpy reference (``backend``, as for
+        :func:`sftc.plants.mmp.mmp_step`) compute the same states (bitwise those of
+        :meth:`step`) and the same Jacobians to the rounding of those differences
+        (which amplify the backends' few-ulp differences by 1e6: 1e-10 relative per
+        column typically, at most 1e-7 in the tests).
 
         Parameters
         ----------

@@ -317,7 +317,7 @@ def _column_error(J, ref):
 def test_tangent_of_the_stepper_in_both_backends(substeps, violent):
     # the Jacobian carried through the SDIRK2 sub-steps (halvings included): the states
     # are the plain stepper's, bitwise; the Jacobians of the two backends agree to the
-    # rounding of the forward-difference Jacobians of f they are made of; both agree
+    # rounding of the central-difference Jacobians of f they are made of; both agree
     # with Richardson-extrapolated central differences of the map
     from sftc.plants.mmp._stepping import _step_jacobian
 
@@ -335,14 +335,16 @@ def test_tangent_of_the_stepper_in_both_backends(substeps, violent):
     assert np.sum(r > 0) > (3 if violent else 0)  # sub-steps halved in some runs
     ref = _richardson(x, w, d, substeps)
     err = _column_error(Jn, ref)
-    # away from the valves' kinks (most random states): to 1e-5
-    assert np.mean(err < 1e-5) > 0.6 and np.median(err) < 1e-5, np.sort(err)
+    # away from the valves' kinks (most random states): to 1e-5, typically 1e-8 (forward
+    # differences of f, sqrt(eps) of rounding, gave 1e-6)
+    assert np.mean(err < 1e-5) > 0.9 and np.median(err) < 1e-7, np.sort(err)
     if _kernels.numba_available():
         yk, Jk, rk = _step_jacobian(x, w, d, P, 1e-3, substeps, 10, True)
         np.testing.assert_array_equal(yk, mmp_step(x, w, d, substeps=substeps,
                                                    backend="numba"))
         np.testing.assert_array_equal(rk, r)
-        # forward differences amplify the backends' rounding (ulps of exp, tanh) by
-        # 1 / sqrt(eps): most columns agree to 1e-7, those at a valve's kink to 1e-4
+        # differences of f amplify the backends' rounding (ulps of exp, tanh) by
+        # 1 / step: with central differences of relative step 1e-6, most columns agree
+        # to 1e-10, all to 1e-7 (forward differences, step sqrt(eps): 1e-8 and 1e-4)
         err = _column_error(Jk, Jn)
-        assert np.median(err) < 1e-6 and np.all(err < 1e-4), np.sort(err)
+        assert np.median(err) < 1e-9 and np.all(err < 1e-6), np.sort(err)

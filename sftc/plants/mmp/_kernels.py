@@ -25,10 +25,11 @@ then differ by up to 1e-8 m and 100 Pa; so does the numpy path against itself fo
 1e-15 relative change of the state.
 
 The tangent of the sub-steps (``step(..., jacobian=True)``, :func:`_sdirk2_tangent`)
-is the reference's too (``_stepping._sdirk2_tangent``); it is made of forward-difference
-Jacobians of f at the converged stages, which amplify the few ulps by which the two
-backends' stages differ by 1 / sqrt(eps): the Jacobians agree to about 1e-7 relative
-per column, 1e-4 where a valve's kink lies within the difference step.
+is the reference's too (``_stepping._sdirk2_tangent``); it is made of central-difference
+Jacobians of f (relative step 1e-6) at the converged stages, which amplify the few ulps
+by which the two backends' stages differ by 1e6: the Jacobians agree to about 1e-10
+relative per column, at most 1e-7 in the tests (where a valve's kink lies within the
+difference step).
 
 Compilation is lazy (first call) and cached on disk, as in :mod:`sftc._kernels`,
 whose :func:`sftc._kernels.numba_available` decides whether the compiled path exists.
@@ -65,7 +66,8 @@ from . import _numerics
 _S = 46  # state scale, 4 entries
 _FD = 50  # floors of the difference steps, 4 entries
 _RATIO = 54  # s_j / s_i at 4 i + j, 16 entries
-_NPARAM = 70
+_TANGENT_STEP = 70  # relative step of the tangent's central differences
+_NPARAM = 71
 
 
 def param_array(p):
@@ -124,6 +126,7 @@ def param_array(p):
     a[_S:_S + 4] = _numerics._STATE_SCALE
     a[_FD:_FD + 4] = _numerics._FD_FLOOR
     a[_RATIO:_RATIO + 16] = _numerics._SCALE_RATIO.reshape(16)  # [i, j] = s_j / s_i
+    a[_TANGENT_STEP] = _numerics._TANGENT_STEP
     a.setflags(write=False)
     return a
 
@@ -275,64 +278,105 @@ def _column(g, f0, f1, f2, f3, delta, gh, e0, e1, e2, e3, r0, r1, r2, r3):
             e2 - gh * ((g[2] - f2) / delta * r2), e3 - gh * ((g[3] - f3) / delta * r3))
 
 
+def _pieces(x_p, v_p, P_h, P_r, prm):
+    """The terms of f at a state (as _rhs computes them), for :func:`_moved`."""
+    P_res = prm[_P_RES]
+    Ph = _floored(P_h, prm)
+    Pr = _floored(P_r, prm)
+    V_h, V_r = _volumes(x_p, prm)
+    return (Ph, Pr, _friction(v_p, prm), _stop_force(x_p, v_p, prm), V_h, V_r,
+            _check_valve(P_res - Ph, Pr, prm), _check_valve(P_res - Pr, Ph, prm),
+            _relief_valve(Ph, prm), _relief_valve(Pr, prm))
+
+
+def _moved(j, y, x_p, v_p, w, d, pc, prm):
+    """f with state j moved to y, recomputing only the terms that depend on it (the
+    others are bitwise those of the state): pc are the state's :func:`_pieces`."""
+    Ph, Pr, F_frc, F_stop, V_h, V_r, Q1, Q2, Q3, Q4 = pc
+    P_res = prm[_P_RES]
+    if j == 0:  # x_p: the volumes, the spring and the end stops
+        Vh_j, Vr_j = _volumes(y, prm)
+        return _assemble(y, v_p, Ph, Pr, w, d, F_frc, _stop_force(y, v_p, prm), Vh_j, Vr_j,
+                         Q1, Q2, Q3, Q4, prm)
+    if j == 1:  # v_p: the friction and the end stops' damping
+        return _assemble(x_p, y, Ph, Pr, w, d, _friction(y, prm), _stop_force(x_p, y, prm),
+                         V_h, V_r, Q1, Q2, Q3, Q4, prm)
+    if j == 2:  # P_h: v1, v3, and v2 through its pilot
+        y = _floored(y, prm)
+        return _assemble(x_p, v_p, y, Pr, w, d, F_frc, F_stop, V_h, V_r,
+                         _check_valve(P_res - y, Pr, prm), _check_valve(P_res - Pr, y, prm),
+                         _relief_valve(y, prm), Q4, prm)
+    # P_r: v2, v4, and v1 through its pilot
+    y = _floored(y, prm)
+    return _assemble(x_p, v_p, Ph, y, w, d, F_frc, F_stop, V_h, V_r,
+                     _check_valve(P_res - Ph, y, prm), _check_valve(P_res - y, Ph, prm), Q3,
+                     _relief_valve(y, prm), prm)
+
+
 def _newton_matrix(x_p, v_p, P_h, P_r, w, d, prm, gh):
     """f(y) and the inverse of I - gh J(y), scaled, J by forward differences.
 
     As _stepping._newton_matrix: column j of J is (f(y + delta_j e_j) - f(y)) / delta_j
     with delta = sqrt(eps) max(|y|, floor). Each perturbed evaluation recomputes only
-    the terms that depend on the perturbed state (the others are bitwise the same).
+    the terms that depend on the perturbed state (:func:`_moved`).
     Returns f0, f1, f2, f3 and the inverse as a 16-tuple, row by row.
     """
-    P_res = prm[_P_RES]
-    Ph = _floored(P_h, prm)
-    Pr = _floored(P_r, prm)
-    F_frc = _friction(v_p, prm)
-    F_stop = _stop_force(x_p, v_p, prm)
-    V_h, V_r = _volumes(x_p, prm)
-    Q1 = _check_valve(P_res - Ph, Pr, prm)
-    Q2 = _check_valve(P_res - Pr, Ph, prm)
-    Q3 = _relief_valve(Ph, prm)
-    Q4 = _relief_valve(Pr, prm)
+    pc = _pieces(x_p, v_p, P_h, P_r, prm)
+    Ph, Pr, F_frc, F_stop, V_h, V_r, Q1, Q2, Q3, Q4 = pc
     f0, f1, f2, f3 = _assemble(x_p, v_p, Ph, Pr, w, d, F_frc, F_stop, V_h, V_r,
                                Q1, Q2, Q3, Q4, prm)
-    # x_p: the volumes, the spring and the end stops
+    R = _RATIO
     dl = _delta(x_p, prm[_FD], prm)
-    y = x_p + dl
-    Vh_j, Vr_j = _volumes(y, prm)
-    g = _assemble(y, v_p, Ph, Pr, w, d, F_frc, _stop_force(y, v_p, prm), Vh_j, Vr_j,
-                  Q1, Q2, Q3, Q4, prm)
+    g = _moved(0, x_p + dl, x_p, v_p, w, d, pc, prm)
     m00, m10, m20, m30 = _column(g, f0, f1, f2, f3, dl, gh, 1.0, 0.0, 0.0, 0.0,
-                                 prm[_RATIO], prm[_RATIO + 4],
-                                 prm[_RATIO + 8], prm[_RATIO + 12])
-    # v_p: the friction and the end stops' damping
+                                 prm[R], prm[R + 4], prm[R + 8], prm[R + 12])
     dl = _delta(v_p, prm[_FD + 1], prm)
-    y = v_p + dl
-    g = _assemble(x_p, y, Ph, Pr, w, d, _friction(y, prm), _stop_force(x_p, y, prm),
-                  V_h, V_r, Q1, Q2, Q3, Q4, prm)
+    g = _moved(1, v_p + dl, x_p, v_p, w, d, pc, prm)
     m01, m11, m21, m31 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 1.0, 0.0, 0.0,
-                                 prm[_RATIO + 1], prm[_RATIO + 5],
-                                 prm[_RATIO + 9], prm[_RATIO + 13])
-    # P_h: v1, v3, and v2 through its pilot
+                                 prm[R + 1], prm[R + 5], prm[R + 9], prm[R + 13])
     dl = _delta(P_h, prm[_FD + 2], prm)
-    y = _floored(P_h + dl, prm)
-    g = _assemble(x_p, v_p, y, Pr, w, d, F_frc, F_stop, V_h, V_r,
-                  _check_valve(P_res - y, Pr, prm), _check_valve(P_res - Pr, y, prm),
-                  _relief_valve(y, prm), Q4, prm)
+    g = _moved(2, P_h + dl, x_p, v_p, w, d, pc, prm)
     m02, m12, m22, m32 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 1.0, 0.0,
-                                 prm[_RATIO + 2], prm[_RATIO + 6],
-                                 prm[_RATIO + 10], prm[_RATIO + 14])
-    # P_r: v2, v4, and v1 through its pilot
+                                 prm[R + 2], prm[R + 6], prm[R + 10], prm[R + 14])
     dl = _delta(P_r, prm[_FD + 3], prm)
-    y = _floored(P_r + dl, prm)
-    g = _assemble(x_p, v_p, Ph, y, w, d, F_frc, F_stop, V_h, V_r,
-                  _check_valve(P_res - Ph, y, prm), _check_valve(P_res - y, Ph, prm), Q3,
-                  _relief_valve(y, prm), prm)
+    g = _moved(3, P_r + dl, x_p, v_p, w, d, pc, prm)
     m03, m13, m23, m33 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 0.0, 1.0,
-                                 prm[_RATIO + 3], prm[_RATIO + 7],
-                                 prm[_RATIO + 11], prm[_RATIO + 15])
+                                 prm[R + 3], prm[R + 7], prm[R + 11], prm[R + 15])
     Minv = _inv4(m00, m01, m02, m03, m10, m11, m12, m13, m20, m21, m22, m23,
                  m30, m31, m32, m33)
     return f0, f1, f2, f3, Minv
+
+
+def _central(j, y, x_p, v_p, w, d, pc, prm):
+    # f(y + delta e_j), f(y - delta e_j) (4 + 4 values) and 2 delta, delta = 1e-6
+    # max(|y_j|, floor_j), as _stepping._tangent_matrix
+    a = abs(y)
+    floor = prm[_FD + j]
+    dl = prm[_TANGENT_STEP] * (a if a >= floor else floor)
+    gm = _moved(j, y - dl, x_p, v_p, w, d, pc, prm)
+    return _moved(j, y + dl, x_p, v_p, w, d, pc, prm), gm[0], gm[1], gm[2], gm[3], 2.0 * dl
+
+
+def _tangent_matrix(x_p, v_p, P_h, P_r, w, d, prm, gh):
+    """The inverse of I - gh J(y), scaled, J by central differences: as
+    _stepping._tangent_matrix (2e-10 of rounding error where the Newton matrix's forward
+    differences carry sqrt(eps)). Returns the inverse as a 16-tuple, row by row."""
+    pc = _pieces(x_p, v_p, P_h, P_r, prm)
+    R = _RATIO
+    g, f0, f1, f2, f3, dl = _central(0, x_p, x_p, v_p, w, d, pc, prm)
+    m00, m10, m20, m30 = _column(g, f0, f1, f2, f3, dl, gh, 1.0, 0.0, 0.0, 0.0,
+                                 prm[R], prm[R + 4], prm[R + 8], prm[R + 12])
+    g, f0, f1, f2, f3, dl = _central(1, v_p, x_p, v_p, w, d, pc, prm)
+    m01, m11, m21, m31 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 1.0, 0.0, 0.0,
+                                 prm[R + 1], prm[R + 5], prm[R + 9], prm[R + 13])
+    g, f0, f1, f2, f3, dl = _central(2, P_h, x_p, v_p, w, d, pc, prm)
+    m02, m12, m22, m32 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 1.0, 0.0,
+                                 prm[R + 2], prm[R + 6], prm[R + 10], prm[R + 14])
+    g, f0, f1, f2, f3, dl = _central(3, P_r, x_p, v_p, w, d, pc, prm)
+    m03, m13, m23, m33 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 0.0, 1.0,
+                                 prm[R + 3], prm[R + 7], prm[R + 11], prm[R + 15])
+    return _inv4(m00, m01, m02, m03, m10, m11, m12, m13, m20, m21, m22, m23,
+                 m30, m31, m32, m33)
 
 
 def _solve(m, g0, g1, g2, g3):
@@ -412,16 +456,16 @@ def _sdirk2_tangent(Y1, Y2, w, d, prm, h, S, T):
     """The sensitivity S (4, 4, scaled coordinates) carried through an accepted sub-step
     with stages Y1, Y2 (4-tuples), in place, as _stepping._sdirk2_tangent: dY1 =
     (I - gh J(Y1))^-1 dy, dc = dy + (1 - g)/g (dY1 - dy), dY2 = (I - gh J(Y2))^-1 dc,
-    J the forward-difference Jacobian of the stepper's Newton matrices."""
+    J the central-difference Jacobian of f (:func:`_tangent_matrix`)."""
     g = prm[_GAMMA]
     gh = g * h
     r = (1.0 - g) / g
-    _, _, _, _, M1 = _newton_matrix(Y1[0], Y1[1], Y1[2], Y1[3], w, d, prm, gh)
+    M1 = _tangent_matrix(Y1[0], Y1[1], Y1[2], Y1[3], w, d, prm, gh)
     _matmul4(M1, S, T)
     for i in range(4):
         for j in range(4):
             T[i, j] = S[i, j] + r * (T[i, j] - S[i, j])
-    _, _, _, _, M2 = _newton_matrix(Y2[0], Y2[1], Y2[2], Y2[3], w, d, prm, gh)
+    M2 = _tangent_matrix(Y2[0], Y2[1], Y2[2], Y2[3], w, d, prm, gh)
     _matmul4(M2, T, S)
 
 
@@ -562,7 +606,8 @@ def _simulate_parallel(X0, W, D, prm, Ts, substeps, method, mh, X, status, info,
 
 
 _HELPERS = (_clip, _floored, _stop_force, _friction, _volumes, _check_valve, _relief_valve,
-            _assemble, _rhs, _inv4, _delta, _column, _newton_matrix, _solve, _newton_stage, _sdirk2_substep,
+            _assemble, _rhs, _inv4, _delta, _column, _pieces, _moved, _newton_matrix,
+            _central, _tangent_matrix, _solve, _newton_stage, _sdirk2_substep,
             _matmul4, _sdirk2_tangent, _rk4_substep, _advance, _step_run, _simulate_run)
 _KERNELS = {("step", False): _step_serial, ("step", True): _step_parallel,
             ("simulate", True): _simulate_parallel}

@@ -18,6 +18,12 @@ _FD_FLOOR = np.array([1e-4, 1e-4, 1e3, 1e3])
 # SDIRK2 and its simplified Newton iteration, see :func:`mmp_step`
 _SDIRK_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 _SQRT_EPS = math.sqrt(np.finfo(float).eps)
+# relative step of the central differences of the stepper's tangent: their rounding
+# error is eps / step = 2e-10, truncation about step^2. eps^(1/3) = 6e-6 would balance
+# the two for a smooth f, but f has kinks (the valves' opening areas, the pilots), and a
+# central difference that straddles one averages two slopes: the smaller step straddles
+# six times less often (tests/test_mmp_fast.py)
+_TANGENT_STEP = 1e-6
 _SCALE_RATIO = _STATE_SCALE[None, None, :] / _STATE_SCALE[None, :, None]
 _NEWTON_TOL = 1e-8  # on the Newton update, in units of _STATE_SCALE
 _NEWTON_MAXITER = 8

@@ -11,8 +11,8 @@ import numpy as np
 
 from ... import _kernels
 from . import _kernels as _mmp_kernels
-from ._numerics import (_FD_FLOOR, _MAX_HALVINGS_LIMIT, _NEWTON_MAXITER, _NEWTON_TOL,
-                        _SCALE_RATIO, _SDIRK_GAMMA, _SQRT_EPS, _STATE_SCALE,
+from ._numerics import (_TANGENT_STEP, _FD_FLOOR, _MAX_HALVINGS_LIMIT, _NEWTON_MAXITER,
+                        _NEWTON_TOL, _SCALE_RATIO, _SDIRK_GAMMA, _SQRT_EPS, _STATE_SCALE,
                         DEFAULT_MAX_HALVINGS, newton_failure)
 from ._parameters import INPUT_NAMES, OUTPUT_NAMES, STATE_NAMES, _check_params
 from ._physics import _as_inputs, _as_states, _check_outputs, _measured, _rhs
@@ -46,6 +46,27 @@ def _newton_matrix(y, w, d, p, gh):
     """f(y) and the inverse of I - gh J(y) in the scaled coordinates y / _STATE_SCALE."""
     f, J = _f_and_jacobian(y, w, d, p)
     return f, np.linalg.inv(_EYE4 - gh[:, None, None] * (J * _SCALE_RATIO))
+
+
+def _tangent_matrix(y, w, d, p, gh):
+    """The inverse of I - gh J(y), scaled, with J by central differences (the tangent's).
+
+    ``J[:, j] = (f(y + delta_j e_j) - f(y - delta_j e_j)) / (2 delta_j)``, ``delta =
+    1e-6 max(|y|, floor)`` (``_numerics._TANGENT_STEP``): about 2e-10 of rounding error
+    relative, where the forward differences of the Newton matrix (which the iteration
+    needs only roughly) carry sqrt(eps), which amplifies the few ulps by which two
+    evaluations of nearly the same state differ (another backend, another order of
+    operations in a filter's update) to 1e-7 in the Jacobian.
+    """
+    n = y.shape[0]
+    delta = _TANGENT_STEP * np.maximum(np.abs(y), _FD_FLOOR)  # (N, 4)
+    Y = np.repeat(y[None], 8, axis=0)  # (8, N, 4): y + delta_j e_j, then y - delta_j e_j
+    j = np.arange(4)
+    Y[j, :, j] += delta.T
+    Y[4 + j, :, j] -= delta.T
+    F = _rhs(Y.reshape(8 * n, 4), np.tile(w, 8), np.tile(d, 8), p).reshape(8, n, 4)
+    J = ((F[:4] - F[4:]) / (2.0 * delta.T[:, :, None])).transpose(1, 2, 0)  # J[n, i, j]
+    return np.linalg.inv(_EYE4 - gh[:, None, None] * (J * _SCALE_RATIO))
 
 
 def _newton_stage(c, Y, w, d, p, gh, Minv):
@@ -124,15 +145,15 @@ def _sdirk2_tangent(Y1, Y2, w, d, p, h, S):
     Differentiating the stage equations: ``dY1 = (I - gh J(Y1))^-1 dy``; the second
     stage's constant ``c = y + (1 - g)/g (Y1 - y)`` (``F1 = (Y1 - y) / gh``) gives
     ``dc = dy + (1 - g)/g (dY1 - dy)``; ``dY2 = (I - gh J(Y2))^-1 dc``, J the
-    forward-difference Jacobian of the Newton matrices (:func:`_newton_matrix`) at the
-    converged stages. The compiled stepper does the same (``_kernels._sdirk2_tangent``).
+    central-difference Jacobian of f (:func:`_tangent_matrix`) at the converged stages.
+    The compiled stepper does the same (``_kernels._sdirk2_tangent``).
     """
     g = _SDIRK_GAMMA
     gh = g * h
-    _, M1 = _newton_matrix(Y1, w, d, p, gh)
+    M1 = _tangent_matrix(Y1, w, d, p, gh)
     T = M1 @ S
     T = S + ((1.0 - g) / g) * (T - S)
-    _, M2 = _newton_matrix(Y2, w, d, p, gh)
+    M2 = _tangent_matrix(Y2, w, d, p, gh)
     return M2 @ T
 
 
