@@ -8,6 +8,8 @@ defaults: dual-sensor and paper configurations, the seven faults, 4-s scenarios)
   ukf-nl, none);
 - ``linear``: uio, ekf, ukf, none (the estimators on the observer's linear model);
 - ``none``: the loop without estimator (the plant, the PID and the fault alone);
+- one campaign per estimator (``uio``, ``ekf``, ..., ``ukf-nl``): that estimator alone,
+  the same runs as ``none`` with the estimator in the loop;
 
 and prints / writes (``--json``)
 
@@ -17,6 +19,8 @@ and prints / writes (``--json``)
   the performance goal "a whole campaign with all estimators at most 3x the campaign
   without" (a campaign with k estimators simulates k times as many runs, so k x is the
   floor);
+- ``ratio_<estimator>_vs_none``: the campaign of one estimator over the plant's alone
+  (the same runs): 1 + the estimator's own cost in units of the plant's;
 - ``s_per_run``: wall time / number of runs of each campaign, and
   ``s_per_estimated_run_vs_plant``: the cost of a run with an estimator (all estimators
   but none) over the cost of a run of the plant alone, ``(wall_all - wall_none) /
@@ -28,7 +32,7 @@ and prints / writes (``--json``)
 Usage: python benchmarks/campaign_cost.py [--runs 10] [--reps 2] [--t-final 4]
                                           [--json FILE]
 
-About 4 minutes on 2 cores with the defaults (mostly the ``all`` campaign).
+About 5 minutes on 2 cores with the defaults (mostly the ``all`` campaign).
 """
 
 import argparse
@@ -43,7 +47,7 @@ import numpy as np
 from sftc import campaign as cp
 
 CAMPAIGNS = {"all": cp.ESTIMATORS, "linear": ("uio", "ekf", "ukf", "none"),
-             "none": ("none",)}
+             "none": ("none",), **{e: (e,) for e in cp.ESTIMATORS if e != "none"}}
 
 
 def make(estimators, runs, t_final):

@@ -71,6 +71,7 @@ _TYPES = {
     "batch_size": ((int,), "an integer"),
     "gap": ((str,), "a string"),
     "substeps": ((int,), "an integer"),
+    "filter_substeps": ((int,), "an integer"),
     "kalman": ((str,), "a string"),
 }
 

@@ -370,7 +370,12 @@ def test_mmp_model_jacobian_options(mmp_model):
 
     with pytest.raises(TypeError, match="needs the plant's step_and_jacobian"):
         MMPFilterModel(NoTangent(mmp_model.plant))
-    central = MMPFilterModel(NoTangent(mmp_model.plant), jacobian="central")
+    # a plant that is not an MMPPlant cannot be copied with other sub-steps: its own
+    # step (here mmp_model's stepper, one sub-step) or an error naming the way out
+    with pytest.raises(TypeError, match="substeps=1 needs an sftc.casestudy.MMPPlant.*"
+                                        "found NoTangent.*substeps=None"):
+        MMPFilterModel(NoTangent(mmp_model.plant), jacobian="central")
+    central = MMPFilterModel(NoTangent(mmp_model.plant), jacobian="central", substeps=None)
     # the transition is the same whatever the rule; the Jacobians agree closely
     z, u = np.array([[0.5, 2.0, 0.05, -0.02]]), np.array([[0.1]])
     z1, J = mmp_model.transition_and_jacobian(z, u)
@@ -395,6 +400,61 @@ def test_mmp_model_coordinates_and_disturbance_input(mmp_model):
         plant.step(X, u[:, 0] + plant.u_op, np.zeros(1))), rtol=1e-12, atol=1e-12)
     # a load (d > 0 opposes extension) decelerates the piston
     assert mmp_model.Dd[1, 0] < 0 and mmp_model.Dd.shape == (4, 1)
+
+
+def test_mmp_model_steps_with_its_own_substeps():
+    from sftc.baselines import MMPFilterModel
+    from sftc.baselines.physical import FILTER_SUBSTEPS
+    from sftc.casestudy import MMPPlant
+
+    plant = MMPPlant(nsensors=2, model="reduced")
+    model = MMPFilterModel(plant)
+    # a copy of the plant with one sub-step per sample; the simulated plant untouched
+    assert FILTER_SUBSTEPS == 1 and model.plant.substeps == 1 and plant.substeps == 4
+    assert model.plant is not plant and "substeps=1" in repr(model)
+    own = MMPFilterModel(plant, substeps=None)
+    assert own.plant is plant
+    fine = MMPFilterModel(plant, substeps=16)
+    z = np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 2.0, 0.05, -0.02], [-1.0, -5.0, 0.3, 0.1],
+                  [0.2, 20.0, 0.5, 0.2]])
+    u = np.array([[0.0], [0.1], [-0.2], [0.3]])
+    X = own.physical_state(z)
+    # substeps=None is bitwise the simulation's step
+    np.testing.assert_array_equal(own.transition(z, u), own.model_state(
+        plant.step(X, u[:, 0] + plant.u_op, np.zeros(4))))
+    # one sub-step is a coarser discretisation of the same equations: its error against
+    # 16 sub-steps is larger than that of 2 sub-steps in every state, and a small
+    # part of the filter's process noise
+    e1 = np.abs(model.transition(z, u) - fine.transition(z, u)).max(axis=0)
+    e2 = np.abs(MMPFilterModel(plant, substeps=2).transition(z, u)
+                - fine.transition(z, u)).max(axis=0)
+    assert np.all(e1 > 1.5 * e2), e1 / e2
+    # along a closed-loop run (bias fault, compensated), against the process noise of
+    # the tuning rule with the campaigns' noise and disturbance levels
+    from sftc.pid import PAPER_GAINS
+    from sftc.simulate import simulate_closed_loop
+
+    ekf = FaultEKF.from_plant(plant, TWO_SENSOR_FS, noise_std=0.002,
+                              disturbance_rms=0.0045 / np.sqrt(3.0))
+    assert ekf.model.plant.substeps == 1
+    t = np.arange(800) * 1e-3
+    sig = simulate_closed_loop(plant, ekf, PAPER_GAINS, timepts=t,
+                               reference=np.full(t.size, 1.5), fault=0.3 * (t >= 0.2),
+                               Fs=TWO_SENSOR_FS, threshold=0.05,
+                               initial_state=plant.initial_state())
+    Z = own.model_state(sig.states[0].T)
+    U = sig.control[0][:, None] - plant.u_op
+    # (the loop's input convention: the plant's own model repeats the run exactly)
+    np.testing.assert_allclose(own.transition(Z[:-1], U[:-1]), Z[1:], rtol=0, atol=1e-9)
+    err = model.transition(Z[:-1], U[:-1]) - fine.transition(Z[:-1], U[:-1])
+    rms = np.sqrt(np.mean(err ** 2, axis=0))
+    q = np.sqrt(np.diag(ekf.Q))[:4]
+    assert np.all(rms > 0) and np.all(rms < 0.25 * q), rms / q
+    assert FaultEKF.from_plant(plant, TWO_SENSOR_FS, substeps=None).model.plant is plant
+    with pytest.raises(ValueError, match="substeps must be None .* found 0"):
+        MMPFilterModel(plant, substeps=0)
+    with pytest.raises(ValueError, match="substeps must be None .* found 1.5"):
+        FaultUKF.from_plant(plant, TWO_SENSOR_FS, substeps=1.5)
 
 
 def test_from_plant_on_a_linear_plant_is_the_linear_filter(two_sensor_sys):

@@ -190,6 +190,31 @@ def test_campaign_with_filterpy_objects_gives_the_batched_metrics():
     assert runs["batched"][0]["campaign_key"] != runs["filterpy"][0]["campaign_key"]
 
 
+def test_filter_substeps_of_campaigns():
+    from sftc.campaign import Campaign, run_campaign
+    from sftc.campaign._estimators import _FACTORIES
+    from sftc.campaign._evaluate import _configuration
+    from sftc.campaign_file import campaign_from_dict
+
+    cfg = _configuration("dual-sensor", 8)
+    # the default: a model with one sub-step per sample, not the simulated plant
+    default = _FACTORIES["ukf-nl"](cfg, Campaign())
+    assert default.model.plant.substeps == 1 and cfg.plant.substeps == 8
+    # None: the simulated plant itself (bitwise its stepper)
+    own = _FACTORIES["ekf-nl"](cfg, Campaign(filter_substeps=None))
+    assert own.model.plant is cfg.plant
+    assert campaign_from_dict({"filter_substeps": 2}).filter_substeps == 2
+    # a campaign parameter: part of every run's key, and it changes the numbers
+    kw = dict(configs=("dual-sensor",), estimators=("ekf-nl",), faults=("bias",), seeds=1,
+              t_final=0.3)
+    a, b = (run_campaign(Campaign(filter_substeps=s, **kw), progress=False)[0]
+            for s in (1, None))
+    assert a["status"] == b["status"] == "ok"
+    assert a["campaign_key"] != b["campaign_key"]
+    assert a["fault_rmse"] != b["fault_rmse"]
+    assert a["fault_rmse"] == pytest.approx(b["fault_rmse"], rel=1e-2)
+
+
 def test_kalman_option_of_campaigns_files_and_cli():
     from sftc.benchmark import campaign_from_args
     from sftc.campaign import Campaign

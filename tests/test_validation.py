@@ -40,6 +40,9 @@ def campaign(**kw):
      r"^substeps must be None \(the plant's default\) or an int >= 1; found 0$"),
     (dict(substeps=2.5), ValueError, r"^substeps must be .*; found 2\.5$"),
     (dict(substeps=True), ValueError, r"^substeps must be .*; found True$"),
+    (dict(filter_substeps=0), ValueError,
+     r"^filter_substeps must be None \(the plant's substeps\) or an int >= 1; found 0$"),
+    (dict(filter_substeps=1.5), ValueError, r"^filter_substeps must be .*; found 1\.5$"),
     # every numeric field finite and in range
     (dict(t_final=math.inf), ValueError, r"^t_final must be finite; found inf$"),
     (dict(t_final=math.nan), ValueError, r"^t_final must be finite; found nan$"),
@@ -98,7 +101,8 @@ def test_limits_are_boundaries_not_guesses():
     # the task is the batch, not the campaign: more seeds in smaller tasks pass
     campaign(seeds=400, batch_size=50, t_final=100.0)
     # accepted edge values
-    for kw in (dict(substeps=None), dict(substeps=1), dict(threshold=0.0, grace=0.0),
+    for kw in (dict(substeps=None), dict(substeps=1), dict(filter_substeps=None),
+               dict(filter_substeps=4), dict(threshold=0.0, grace=0.0),
                dict(t_final=0.003, faults=("paper",))):
         campaign(**kw)
 
@@ -118,6 +122,7 @@ def test_randomised_windows_are_drawn_for_every_seed_when_the_first_passes():
     ({"seeds": 100, "t_final": 200.0}, r"^campaign: a task of 100 runs x 200,001 samples"),
     ({"dt": 0.002, "t_final": 0.4}, r"^campaign: dt must be 0\.001 s"),
     ({"substeps": 0}, r"^campaign: substeps must be None \(the plant's default\) or an int"),
+    ({"filter_substeps": 0}, r"^campaign: filter_substeps must be None \(the plant's "),
     ({"t_final": math.inf}, r"^campaign: t_final must be finite; found inf$"),
     ({"threshold": math.nan}, r"^campaign: threshold must be a finite non-negative"),
     ({"faults": [{"kind": "bias", "params": {"t_on": 5.0, "t_off": 6.0}}]},

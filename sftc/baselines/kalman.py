@@ -24,7 +24,8 @@ compensation (56).
 Filters on the physical plant (``ekf-nl``, ``ukf-nl`` of the campaigns;
 :meth:`FaultEKF.from_plant`): the same augmented state and fault model, with the
 transition ``x_{k+1} = f(x_k, u_k)`` of the physical MMP over one sample (the plant's own
-stepper, :class:`sftc.baselines.physical.MMPFilterModel`: four states x_p, v_p, P_h, P_r in
+stepper with one sub-step per sample where the simulation takes four,
+:class:`sftc.baselines.physical.MMPFilterModel`: four states x_p, v_p, P_h, P_r in
 mm, mm/s, MPa, MPa) and, for the EKF, its Jacobian: the tangent of the stepper's
 sub-steps (or central differences, ``MMPFilterModel(jacobian="central")``).
 
@@ -57,6 +58,7 @@ from .._validate import (as_matrix, as_vector, check_covariance, check_name,
                          positive_scalar)
 from ..exceptions import require
 from . import _batched_kernels, batched
+from .physical import FILTER_SUBSTEPS
 
 __all__ = [
     "KalmanTuning",
@@ -414,7 +416,7 @@ class _AugmentedKalman:
         return cls(sys, d.Fs, Dd, **kwargs)
 
     @classmethod
-    def from_plant(cls, plant, Fs, **kwargs):
+    def from_plant(cls, plant, Fs, *, substeps=FILTER_SUBSTEPS, **kwargs):
         """Build the filter on the model of the plant a loop simulates.
 
         Parameters
@@ -425,6 +427,11 @@ class _AugmentedKalman:
             (the filter is then the linear one on ``A``, ``B``, ``C``, ``Dd`` of it).
         Fs : array_like, shape (p, q)
             Sensor-fault matrix.
+        substeps : int or None
+            Sub-steps per sample of the filter's model of the physical MMP (default
+            :data:`sftc.baselines.physical.FILTER_SUBSTEPS`, one; None: the plant's
+            own, bitwise its simulation; see :class:`~sftc.baselines.MMPFilterModel`).
+            Unused for a linear plant, whose model is exact.
         **kwargs
             Tuning inputs and options of the class (``noise_std``, ``engine``, ...).
 
@@ -455,7 +462,7 @@ class _AugmentedKalman:
             return cls(sys, Fs, plant.Dd, **kwargs)
         from .physical import MMPFilterModel
 
-        model = MMPFilterModel(plant)
+        model = MMPFilterModel(plant, substeps=substeps)
         A, B = model.linearization()
         sys = ct.ss(A, B, model.C, 0, dt=model.dt)
         return cls(sys, Fs, model.Dd, model=model, **kwargs)

@@ -13,18 +13,32 @@ here of the physical model (1)-(11) of :mod:`sftc.plants.mmp`:
   within a few decades of each other (in SI units the pressure and position variances
   differ by 1e24, beyond what a Cholesky factor resolves);
 - **transition** :meth:`~MMPFilterModel.transition`: the plant's own stepper over one
-  sample (``plant.step``: :func:`sftc.plants.mmp.mmp_step` with the plant's sub-steps,
-  used through its public interface, so that end stops, the cavitation floor and
-  step-size control of the stepper are in the filter's model too) at the control
-  input ``u + u_op`` and zero disturbance (the disturbance is process noise);
+  sample (``plant.step``: :func:`sftc.plants.mmp.mmp_step`, used through its public
+  interface, so that end stops, the cavitation floor and step-size control of the
+  stepper are in the filter's model too) at the control input ``u + u_op`` and zero
+  disturbance (the disturbance is process noise), with the filter's own sub-steps:
+  :data:`FILTER_SUBSTEPS` = 1 SDIRK2 step per 1-ms sample by default, where the
+  simulated plant takes 4 (8 in campaigns; ``substeps=None``: the plant's own, bitwise
+  its simulation). A filter run in real time integrates its model at the sample rate;
+  and a filter whose model is bitwise the simulator it is tested on is tested on an
+  "inverse crime", a model error of exactly zero. Along a closed-loop run of the
+  ``dual-sensor`` case study the one-sample error of the 1-sub-step model against 16
+  sub-steps is (4.7e-6 mm, 0.011 mm/s, 1.1e-5 MPa, 7.8e-5 MPa) rms, 0.3 % to 18 % of
+  the process-noise standard deviations of the tuning rule. In a campaign (140 runs,
+  20 seeds of the seven faults), against the model with the plant's own 8 sub-steps, the
+  ``ekf-nl`` and ``ukf-nl`` metrics moved by a median 1e-5 relative (at most 0.4 %;
+  detection delays and false alarms unchanged) for a third of the cost per sample
+  (14.8 -> 5.2 us per run and step for ``ekf-nl``, 41.6 -> 13.5 us for ``ukf-nl``);
 - **Jacobian** :meth:`~MMPFilterModel.jacobian`: by default (``jacobian="tangent"``)
   the tangent of the stepper's map, carried through the SDIRK2 sub-steps it takes
   (:meth:`sftc.casestudy.MMPPlant.step_and_jacobian`): per stage
-  ``dY = (I - g h J_f(Y))^-1 dc`` with ``J_f`` the forward-difference Jacobian of the
-  right-hand side at the converged stage (the matrix of the stepper's Newton
-  iteration), composed over the accepted sub-steps. It is computed with the
-  transition, about 3 times the cost of one stepper call where central differences
-  cost 9 (the state and 8 perturbed states). ``jacobian="central"``: central
+  ``dY = (I - g h J_f(Y))^-1 dc`` with ``J_f`` the Jacobian of the right-hand side at
+  the converged stage by central differences of relative step 1e-6 (the stepper's
+  Newton matrix, forward differences of step sqrt(eps), would put 1e-7 of rounding
+  noise into the filter's Jacobian: the few ulps by which two evaluations of nearly
+  the same state differ, amplified), composed over the accepted sub-steps. It is
+  computed with the transition, about 3 times the cost of one stepper call where
+  central differences of the map cost 9 (the state and 8 perturbed states). ``jacobian="central"``: central
   differences of the map with the step :data:`FD_STEP` = 1e-4 in every coordinate
   (0.1 um, 0.1 um/s, 100 Pa), all perturbed states of all runs in one call of the
   stepper (the stepper is an implicit SDIRK2 solved by Newton to 1e-8 in units of
@@ -52,11 +66,12 @@ Examples
 True
 """
 
+import copy
 import numbers
 
 import numpy as np
 
-__all__ = ["MMPFilterModel", "FD_STEP", "STATE_SCALE", "JACOBIANS"]
+__all__ = ["MMPFilterModel", "FD_STEP", "FILTER_SUBSTEPS", "STATE_SCALE", "JACOBIANS"]
 
 #: Scaling of the filter coordinates: (x_p, v_p, P_h, P_r) in mm, mm/s, MPa, MPa.
 STATE_SCALE = np.array([1e3, 1e3, 1e-6, 1e-6])
@@ -65,6 +80,10 @@ STATE_SCALE = np.array([1e3, 1e3, 1e-6, 1e-6])
 FD_STEP = 1e-4
 
 _D_STEP = 1e-3  # step in the loop's disturbance d for MMPFilterModel.Dd
+
+#: Sub-steps per sample of the filter's model (:class:`MMPFilterModel`): one SDIRK2 step
+#: per 1-ms sample (the simulated plant takes :data:`sftc.plants.mmp.DEFAULT_SUBSTEPS`).
+FILTER_SUBSTEPS = 1
 
 #: The Jacobian rules of :class:`MMPFilterModel`.
 JACOBIANS = ("tangent", "central")
@@ -87,10 +106,18 @@ class MMPFilterModel:
     jacobian : {"tangent", "central"}
         The Jacobian of the transition: the tangent of the stepper's sub-steps
         (default; needs the plant's ``step_and_jacobian``) or central differences.
+    substeps : int or None
+        Sub-steps of the model's stepper per sample (default :data:`FILTER_SUBSTEPS`,
+        one): the model steps a copy of ``plant`` (an
+        :class:`sftc.casestudy.MMPPlant`) with these sub-steps. None: ``plant``'s
+        own ``step`` as it is (any plant with the interface above).
 
     Attributes
     ----------
     plant : object
+        The model's stepper: the copy of the given plant with ``substeps`` sub-steps
+        (its ``retries`` count the model's halvings, not the simulation's), or the
+        plant itself for ``substeps=None``.
     x_ref : ndarray, shape (4,)
         Physical state at ``z = 0``.
     C : ndarray, shape (p, 4)
@@ -114,7 +141,7 @@ class MMPFilterModel:
     nstates = 4
     ninputs = 1
 
-    def __init__(self, plant, fd_step=FD_STEP, jacobian="tangent"):
+    def __init__(self, plant, fd_step=FD_STEP, jacobian="tangent", substeps=FILTER_SUBSTEPS):
         for attr in ("step", "noutputs", "x_op", "y_op", "u_op"):
             if not hasattr(plant, attr):
                 raise TypeError("plant must be a physical MMP plant (sftc.casestudy.MMPPlant) "
@@ -129,9 +156,10 @@ class MMPFilterModel:
         if jacobian == "tangent" and not callable(getattr(plant, "step_and_jacobian", None)):
             raise TypeError(f"jacobian='tangent' needs the plant's step_and_jacobian; "
                             f"{type(plant).__name__} has none (use jacobian='central')")
-        self.plant = plant
+        self.plant = _with_substeps(plant, substeps)
         self.fd_step = float(fd_step)
         self.jacobian_rule = jacobian
+        plant = self.plant
         p = int(plant.noutputs)
         y_op = np.asarray(plant.y_op, float).reshape(-1)
         if y_op.shape != (p,) or np.ptp(y_op) != 0:
@@ -285,3 +313,21 @@ class MMPFilterModel:
         hu = 1e-3
         z1 = self.transition(np.zeros((2, 4)), np.array([[hu], [-hu]]))
         return A, ((z1[0] - z1[1]) / (2 * hu))[:, None]
+
+
+def _with_substeps(plant, substeps):
+    """``plant``, or a copy of the MMP plant stepping with ``substeps`` (internal)."""
+    if substeps is None:
+        return plant
+    from ..casestudy import MMPPlant, _check_substeps
+
+    substeps = _check_substeps(substeps)
+    if not isinstance(plant, MMPPlant):
+        raise TypeError(f"substeps={substeps} needs an sftc.casestudy.MMPPlant, whose copy "
+                        f"the model steps; found {type(plant).__name__} (pass substeps=None "
+                        "to use its own step)")
+    model = copy.copy(plant)
+    model.substeps = substeps
+    model.retries = 0
+    model._checked = None
+    return model

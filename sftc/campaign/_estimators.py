@@ -59,7 +59,8 @@ def _kalman_plant(cls_name):
     """EKF/UKF on the model of the plant the configuration simulates (``ekf-nl``, ...).
 
     On the physical MMP (``dual-sensor``, ``paper-mismatch``) the transition is the
-    plant's stepper (:class:`sftc.baselines.physical.MMPFilterModel`); on ``paper``,
+    plant's stepper with ``campaign.filter_substeps`` sub-steps per sample
+    (:class:`sftc.baselines.physical.MMPFilterModel`); on ``paper``,
     whose plant is the paper's linear model, that linear model: the same filter as
     ``ekf`` / ``ukf`` there.
     """
@@ -68,7 +69,8 @@ def _kalman_plant(cls_name):
 
         cls = getattr(baselines, cls_name)
         drms = campaign.disturbance_amplitude / math.sqrt(3.0) if campaign.disturbance else 0.0
-        return cls.from_plant(cfg.plant, cfg.Fs, noise_std=campaign.measurement_noise,
+        return cls.from_plant(cfg.plant, cfg.Fs, substeps=campaign.filter_substeps,
+                              noise_std=campaign.measurement_noise,
                               disturbance_rms=drms, fault_rate=campaign.fault_rate,
                               engine=campaign.kalman, name=f"{cls_name} (plant model)")
     return factory

@@ -153,6 +153,11 @@ class Campaign:
         4). The default 8 is what the uncompensated runs with gain and noise-burst
         faults need: there the pump saturates and the implicit integrator does not
         converge at 4 sub-steps (the run would be recorded as failed).
+    filter_substeps : int, optional
+        Sub-steps per sample of the model of the nonlinear-plant filters (``ekf-nl``,
+        ``ukf-nl``; :class:`sftc.baselines.MMPFilterModel`): default 1, one SDIRK2 step
+        per sample as a real-time filter would take it; None: the plant's
+        ``substeps``, which makes the filter's model bitwise the simulation.
     kalman : {"batched", "filterpy"}
         Implementation of the Kalman baselines (``ekf``, ``ukf``, ``ekf-nl``,
         ``ukf-nl``): sftc's batched equations (:mod:`sftc.baselines.batched`, the same
@@ -164,7 +169,8 @@ class Campaign:
         Naming the field, before any run: unknown names, an empty ``configs``,
         ``estimators`` or ``faults``, more than :data:`MAX_SEEDS` seeds, a flag
         (``disturbance``, ``randomize_faults``) that is not a bool, a numeric field
-        that is not finite or out of range, ``substeps < 1``, ``dt`` other than the
+        that is not finite or out of range, ``substeps < 1`` or ``filter_substeps < 1``,
+        ``dt`` other than the
         configurations'
         sampling time, more than :data:`MAX_STEPS` samples per run or a task needing
         more than :data:`MAX_TASK_MEMORY` (``t_final``, ``dt``, ``batch_size``), a
@@ -204,6 +210,7 @@ class Campaign:
     batch_size: int = 100
     gap: str = "zero"
     substeps: object = 8
+    filter_substeps: object = 1
     kalman: str = "batched"
 
     def __post_init__(self):
@@ -277,6 +284,11 @@ class Campaign:
         from ..casestudy import _check_substeps
 
         _check_substeps(self.substeps)
+        try:
+            _check_substeps(self.filter_substeps)
+        except ValueError:
+            raise ValueError("filter_substeps must be None (the plant's substeps) or an int "
+                             f">= 1; found {self.filter_substeps!r}") from None
         # let Scenario check dt, t_final (finite, positive, t_final a multiple of dt), gap,
         # amplitude, noise
         Scenario(dt=self.dt, t_final=self.t_final, gap=self.gap,
