@@ -19,7 +19,7 @@ and writes their Markdown tables, JSON summaries, per-run CSV files and the plot
 The tables of docs/results/benchmark.md are copied from ``<out>/benchmark_default.md``
 and ``<out>/benchmark_noise_free.md``; the plots go to
 ``<static>/benchmark_fault_rmse.png``, ``benchmark_detection_delay.png`` and
-``benchmark_trajectories.png``. About 10 minutes on 2 cores.
+``benchmark_trajectories.png``. About 3 minutes on 2 cores (the default campaign 2.2).
 """
 
 import argparse

@@ -24,8 +24,8 @@ compensation (56).
 Filters on the physical plant (``ekf-nl``, ``ukf-nl`` of the campaigns;
 :meth:`FaultEKF.from_plant`): the same augmented state and fault model, with the
 transition ``x_{k+1} = f(x_k, u_k)`` of the physical MMP over one sample (the plant's own
-stepper with one sub-step per sample where the simulation takes four,
-:class:`sftc.baselines.physical.MMPFilterModel`: four states x_p, v_p, P_h, P_r in
+stepper, at one sub-step per sample by default where the simulated plant takes four,
+eight in campaigns, :class:`sftc.baselines.physical.MMPFilterModel`: four states x_p, v_p, P_h, P_r in
 mm, mm/s, MPa, MPa) and, for the EKF, its Jacobian: the tangent of the stepper's
 sub-steps (or central differences, ``MMPFilterModel(jacobian="central")``).
 

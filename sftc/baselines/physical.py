@@ -38,10 +38,10 @@ here of the physical model (1)-(11) of :mod:`sftc.plants.mmp`:
   noise into the filter's Jacobian: the few ulps by which two evaluations of nearly
   the same state differ, amplified), composed over the accepted sub-steps. It is
   computed with the transition, about 3 times the cost of one stepper call where
-  central differences of the map cost 9 (the state and 8 perturbed states). ``jacobian="central"``: central
-  differences of the map with the step :data:`FD_STEP` = 1e-4 in every coordinate
-  (0.1 um, 0.1 um/s, 100 Pa), all perturbed states of all runs in one call of the
-  stepper (the stepper is an implicit SDIRK2 solved by Newton to 1e-8 in units of
+  central differences of the map cost 9 (the state and 8 perturbed states).
+  ``jacobian="central"``: central differences of the map with the step
+  :data:`FD_STEP` = 1e-4 in every coordinate (0.1 um, 0.1 um/s, 100 Pa), all perturbed
+  states of all runs in one call of the stepper (the stepper is an implicit SDIRK2 solved by Newton to 1e-8 in units of
   1 cm, 0.1 m/s, 1 MPa, so its output carries an iteration error far below the
   perturbation). The tests compare both with a fourth-order Richardson extrapolation
   of central differences (steps 1e-3 and 5e-4): they agree with it to 1e-5 relative

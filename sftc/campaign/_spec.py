@@ -170,9 +170,7 @@ class Campaign:
         ``estimators`` or ``faults``, more than :data:`MAX_SEEDS` seeds, a flag
         (``disturbance``, ``randomize_faults``) that is not a bool, a numeric field
         that is not finite or out of range, ``substeps < 1`` or ``filter_substeps < 1``,
-        ``dt`` other than the
-        configurations'
-        sampling time, more than :data:`MAX_STEPS` samples per run or a task needing
+        ``dt`` other than the configurations' sampling time, more than :data:`MAX_STEPS` samples per run or a task needing
         more than :data:`MAX_TASK_MEMORY` (``t_final``, ``dt``, ``batch_size``), a
         library fault that cannot be drawn on the grid (its window holds no sample,
         unknown or bad parameters; the first seed's fault is drawn up front).
