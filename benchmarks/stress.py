@@ -10,7 +10,11 @@ reports per amplitude and fault the failed runs and the integrator's step-size r
 (sub-steps halved because Newton did not converge, :func:`sftc.plants.mmp.mmp_step`):
 
     python benchmarks/stress.py [--seeds 20] [--amplitudes 0.0045,3,6,9.1]
-                                [--t-final 4] [--substeps 8] [--json FILE]
+                                [--t-final 4] [--substeps 8] [--estimators uio,none]
+                                [--json FILE]
+
+``--estimators ekf-nl,ukf-nl`` stresses the filters on the plant's model instead (their
+model's own sub-steps and refinements are not counted as the plant's retries).
 
 Runs are simulated in this process (the retry counters live in the plants of the
 campaign's configurations). The defaults take about 10 minutes on one idle core. The
@@ -25,6 +29,7 @@ import sys
 import time
 import warnings
 
+from sftc.baselines import MMPFilterModel
 from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, run_campaign
 from sftc.casestudy import MMPPlant
 
@@ -40,17 +45,21 @@ def faults():
 
 
 def _retries():
-    # every physical plant of this process (the campaign builds one per configuration)
-    return sum(getattr(o, "retries", 0) for o in gc.get_objects() if isinstance(o, MMPPlant))
+    # every physical plant of this process (the campaign builds one per configuration),
+    # but the copies stepping the plant-model filters' models
+    objects = gc.get_objects()
+    models = {id(p) for o in objects if isinstance(o, MMPFilterModel)
+              for p in [o.plant, *o._finer.values()] if o._refine is not None}
+    return sum(o.retries for o in objects if isinstance(o, MMPPlant) and id(o) not in models)
 
 
 def stress(seeds=20, amplitudes=(0.0045, 3.0, 6.0, 9.1), t_final=4.0, substeps=8,
-           out=sys.stdout):
+           out=sys.stdout, estimators=ESTIMATORS):
     """Run the stress campaigns; return one row per (amplitude, fault)."""
     rows = []
     for a in amplitudes:
         for spec in faults():
-            c = Campaign(configs=CONFIGS, estimators=ESTIMATORS, faults=(spec,),
+            c = Campaign(configs=CONFIGS, estimators=tuple(estimators), faults=(spec,),
                          seeds=seeds, t_final=t_final, disturbance_amplitude=a,
                          substeps=substeps, batch_size=seeds)
             before, t0 = _retries(), time.perf_counter()
@@ -79,12 +88,15 @@ def main(argv=None):
                     help="load amplitudes a (kN), comma-separated")
     ap.add_argument("--t-final", type=float, default=4.0)
     ap.add_argument("--substeps", type=int, default=8)
+    ap.add_argument("--estimators", default=",".join(ESTIMATORS),
+                    help="estimators, comma-separated (default uio,none)")
     ap.add_argument("--json", help="write the rows and the totals to this file")
     args = ap.parse_args(argv)
     amplitudes = tuple(float(a) for a in args.amplitudes.split(","))
     warnings.simplefilter("ignore")  # solver notes of the configurations' designs
     t0 = time.perf_counter()
-    rows = stress(args.seeds, amplitudes, args.t_final, args.substeps)
+    estimators = tuple(e for e in args.estimators.split(",") if e)
+    rows = stress(args.seeds, amplitudes, args.t_final, args.substeps, estimators=estimators)
     runs = sum(r["runs"] for r in rows)
     failed = sum(r["failed"] for r in rows)
     retries = sum(r["retries"] for r in rows)
@@ -93,7 +105,7 @@ def main(argv=None):
              "retries_per_1000_run_steps": 1e3 * retries / max(steps, 1),
              "wall_s": round(time.perf_counter() - t0, 1), "seeds": args.seeds,
              "amplitudes": amplitudes, "t_final": args.t_final,
-             "substeps": args.substeps, "configs": CONFIGS, "estimators": ESTIMATORS,
+             "substeps": args.substeps, "configs": CONFIGS, "estimators": estimators,
              "faults": [f.name for f in faults()]}
     print(f"total: {runs} runs, {failed} failed, {retries} retries "
           f"({total['retries_per_1000_run_steps']:.3g} per 1000 run-steps), "

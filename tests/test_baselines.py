@@ -457,6 +457,39 @@ def test_mmp_model_steps_with_its_own_substeps():
         FaultUKF.from_plant(plant, TWO_SENSOR_FS, substeps=1.5)
 
 
+def test_mmp_model_steps_a_failed_run_again_with_more_substeps():
+    # a state a diverging EKF reached in a stress campaign (paper-mismatch, gain fault,
+    # 9.1 kN load): 2349 MPa in the head side; one SDIRK2 step per sample does not
+    # converge there, even with the stepper's ten halvings; two sub-steps do
+    from sftc.baselines import MMPFilterModel
+    from sftc.baselines.physical import _SCALE_RATIO, MAX_REFINE
+    from sftc.casestudy import MMPPlant
+
+    plant = MMPPlant(nsensors=1, model="paper", substeps=8)
+    model = MMPFilterModel(plant)
+    bad = [0.06742858224278939, -0.429088005641589, 2349470893.220133, -1032218.4770924038]
+    X = np.array([bad, plant.initial_state()])
+    w, d = np.array([-113.02800126864442, 0.3]), np.zeros(2)
+    with pytest.raises(FloatingPointError, match="did not converge"):
+        model.plant.step(X[:1], w[:1], d[:1])
+    two = MMPFilterModel(plant, substeps=2).plant
+    z = model.model_state(X)
+    u = (w - model.u_op)[:, None]
+    # the failed run: the 2-sub-step step; the other: bitwise its 1-sub-step step
+    expect = np.vstack([two.step(X[:1], w[:1], d[:1]), model.plant.step(X[1:], w[1:], d[1:])])
+    np.testing.assert_array_equal(model.transition(z, u), model.model_state(expect))
+    # the EKF's call: the failed run's state and Jacobian from the 2-sub-step stepper
+    z1, J = model.transition_and_jacobian(z, u)
+    np.testing.assert_array_equal(z1, model.transition(z, u))
+    _, Jx = two.step_and_jacobian(X[:1], w[:1], d[:1])
+    np.testing.assert_array_equal(J[0], Jx[0] * _SCALE_RATIO)
+    # the plant itself (substeps=None) raises, as the simulation would
+    with pytest.raises(FloatingPointError):
+        MMPFilterModel(plant.__class__(nsensors=1, model="paper", substeps=1),
+                       substeps=None).transition(z, u)
+    assert MAX_REFINE == 8
+
+
 def test_from_plant_on_a_linear_plant_is_the_linear_filter(two_sensor_sys):
     from sftc.simulate import LinearPlant
 

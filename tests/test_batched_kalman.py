@@ -215,6 +215,18 @@ def test_filter_substeps_of_campaigns():
     assert a["fault_rmse"] == pytest.approx(b["fault_rmse"], rel=1e-2)
 
 
+def test_plant_model_filter_survives_its_own_divergence():
+    # paper-mismatch, gain fault, the relief-level load of benchmarks/stress.py: the EKF
+    # on the plant model diverges (its estimate reaches 2000 MPa), where one sub-step of
+    # its model does not converge; the run completes, its failed model steps refined
+    from sftc.campaign import Campaign, run_campaign
+
+    c = Campaign(configs=("paper-mismatch",), estimators=("ekf-nl",), faults=("gain",),
+                 seeds=(8,), disturbance_amplitude=9.1)
+    [r] = run_campaign(c, progress=False)
+    assert r["status"] == "ok", r["error"]
+
+
 def test_kalman_option_of_campaigns_files_and_cli():
     from sftc.benchmark import campaign_from_args
     from sftc.campaign import Campaign

@@ -19,7 +19,9 @@ here of the physical model (1)-(11) of :mod:`sftc.plants.mmp`:
   disturbance (the disturbance is process noise), with the filter's own sub-steps:
   :data:`FILTER_SUBSTEPS` = 1 SDIRK2 step per 1-ms sample by default, where the
   simulated plant takes 4 (8 in campaigns; ``substeps=None``: the plant's own, bitwise
-  its simulation). A filter run in real time integrates its model at the sample rate;
+  its simulation); a run whose step does not converge at that (where a diverging
+  filter's estimate left the physical range) is stepped again with up to
+  :data:`MAX_REFINE` times the sub-steps. A filter run in real time integrates its model at the sample rate;
   and a filter whose model is bitwise the simulator it is tested on is tested on an
   "inverse crime", a model error of exactly zero. Along a closed-loop run of the
   ``dual-sensor`` case study the one-sample error of the 1-sub-step model against 16
@@ -71,7 +73,8 @@ import numbers
 
 import numpy as np
 
-__all__ = ["MMPFilterModel", "FD_STEP", "FILTER_SUBSTEPS", "STATE_SCALE", "JACOBIANS"]
+__all__ = ["MMPFilterModel", "FD_STEP", "FILTER_SUBSTEPS", "MAX_REFINE", "STATE_SCALE",
+           "JACOBIANS"]
 
 #: Scaling of the filter coordinates: (x_p, v_p, P_h, P_r) in mm, mm/s, MPa, MPa.
 STATE_SCALE = np.array([1e3, 1e3, 1e-6, 1e-6])
@@ -84,6 +87,10 @@ _D_STEP = 1e-3  # step in the loop's disturbance d for MMPFilterModel.Dd
 #: Sub-steps per sample of the filter's model (:class:`MMPFilterModel`): one SDIRK2 step
 #: per 1-ms sample (the simulated plant takes :data:`sftc.plants.mmp.DEFAULT_SUBSTEPS`).
 FILTER_SUBSTEPS = 1
+
+#: A run whose model step does not converge is stepped again with 2, 4, ... up to this
+#: many times the model's sub-steps (:class:`MMPFilterModel`) before the error is raised.
+MAX_REFINE = 8
 
 #: The Jacobian rules of :class:`MMPFilterModel`.
 JACOBIANS = ("tangent", "central")
@@ -109,8 +116,12 @@ class MMPFilterModel:
     substeps : int or None
         Sub-steps of the model's stepper per sample (default :data:`FILTER_SUBSTEPS`,
         one): the model steps a copy of ``plant`` (an
-        :class:`sftc.casestudy.MMPPlant`) with these sub-steps. None: ``plant``'s
-        own ``step`` as it is (any plant with the interface above).
+        :class:`sftc.casestudy.MMPPlant`) with these sub-steps. A run whose step does
+        not converge there (the stepper's own halvings included; it happens where a
+        diverging filter's estimate has left the physical range, e.g. 2000 MPa) is
+        stepped again, alone, with 2, 4, ... :data:`MAX_REFINE` times the sub-steps;
+        the other runs keep their numbers, bitwise. None: ``plant``'s own ``step`` as
+        it is (any plant with the interface above), whose errors are raised.
 
     Attributes
     ----------
@@ -157,6 +168,10 @@ class MMPFilterModel:
             raise TypeError(f"jacobian='tangent' needs the plant's step_and_jacobian; "
                             f"{type(plant).__name__} has none (use jacobian='central')")
         self.plant = _with_substeps(plant, substeps)
+        # the finer copies a failed run is stepped again with (built when needed)
+        self._refine = None if substeps is None else [
+            self.plant.substeps * 2 ** i for i in range(1, MAX_REFINE.bit_length())]
+        self._finer = {}
         self.fd_step = float(fd_step)
         self.jacobian_rule = jacobian
         plant = self.plant
@@ -249,8 +264,39 @@ class MMPFilterModel:
         z = np.asarray(z, float)
         M = z.shape[0]
         d = np.zeros(M) if d is None else np.asarray(d, float)
-        x = self.plant.step(self.physical_state(z), np.asarray(u, float)[:, 0] + self.u_op, d)
+        x = self._step("step", self.physical_state(z), np.asarray(u, float)[:, 0] + self.u_op,
+                       d)
         return self.model_state(x)
+
+    def _step(self, name, x, w, d):
+        """``plant.<name>(x, w, d)`` (``step`` or ``step_and_jacobian``); when it fails,
+        run by run, the failed runs again with more sub-steps (internal)."""
+        call = getattr(self.plant, name)
+        try:
+            return call(x, w, d)
+        except FloatingPointError:
+            if self._refine is None:
+                raise
+        # run by run: the stepper's numbers of a run do not depend on the other runs
+        outs = [self._step_run(name, call, x[i:i + 1], w[i:i + 1], d[i:i + 1])
+                for i in range(x.shape[0])]
+        if name == "step":
+            return np.concatenate(outs)
+        return np.concatenate([o[0] for o in outs]), np.concatenate([o[1] for o in outs])
+
+    def _step_run(self, name, call, x, w, d):
+        try:
+            return call(x, w, d)
+        except FloatingPointError as exc:
+            first = exc
+        for substeps in self._refine:
+            if substeps not in self._finer:
+                self._finer[substeps] = _with_substeps(self.plant, substeps)
+            try:
+                return getattr(self._finer[substeps], name)(x, w, d)
+            except FloatingPointError:
+                continue
+        raise first
 
     def jacobian(self, z, u):
         """Jacobians of :meth:`transition` in z, shape (M, 4, 4).
@@ -286,8 +332,8 @@ class MMPFilterModel:
         u = np.asarray(u, float)
         M, n, h = z.shape[0], 4, self.fd_step
         if self.jacobian_rule == "tangent":
-            x1, Jx = self.plant.step_and_jacobian(self.physical_state(z),
-                                                  u[:, 0] + self.u_op, np.zeros(M))
+            x1, Jx = self._step("step_and_jacobian", self.physical_state(z),
+                                u[:, 0] + self.u_op, np.zeros(M))
             return self.model_state(x1), Jx * _SCALE_RATIO
         # rows: z, then z + h e_j (j = 0..3), then z - h e_j
         Z = np.repeat(z[None], 2 * n + 1, axis=0)
