@@ -23,15 +23,12 @@ test_stress_campaign_completes``.
 """
 
 import argparse
-import gc
 import json
 import sys
 import time
 import warnings
 
-from sftc.baselines import MMPFilterModel
-from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, run_campaign
-from sftc.casestudy import MMPPlant
+from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, _configuration, run_campaign
 
 CONFIGS = ("dual-sensor", "paper-mismatch")
 ESTIMATORS = ("uio", "none")
@@ -44,13 +41,10 @@ def faults():
     return tuple(FaultSpec(f, f) for f in DEFAULT_FAULTS) + STEPS
 
 
-def _retries():
-    # every physical plant of this process (the campaign builds one per configuration),
-    # but the copies stepping the plant-model filters' models
-    objects = gc.get_objects()
-    models = {id(p) for o in objects if isinstance(o, MMPFilterModel)
-              for p in [o.plant, *o._finer.values()] if o._refine is not None}
-    return sum(o.retries for o in objects if isinstance(o, MMPPlant) and id(o) not in models)
+def _retries(substeps):
+    # the plants of the configurations, which the campaign builds once per process (not
+    # the copies that step the plant-model filters' models)
+    return sum(_configuration(c, substeps).plant.retries for c in CONFIGS)
 
 
 def stress(seeds=20, amplitudes=(0.0045, 3.0, 6.0, 9.1), t_final=4.0, substeps=8,
@@ -62,13 +56,13 @@ def stress(seeds=20, amplitudes=(0.0045, 3.0, 6.0, 9.1), t_final=4.0, substeps=8
             c = Campaign(configs=CONFIGS, estimators=tuple(estimators), faults=(spec,),
                          seeds=seeds, t_final=t_final, disturbance_amplitude=a,
                          substeps=substeps, batch_size=seeds)
-            before, t0 = _retries(), time.perf_counter()
+            before, t0 = _retries(substeps), time.perf_counter()
             res = run_campaign(c, progress=False)
             wall = time.perf_counter() - t0
             failed = res.failures()
             steps = sum(int(r["n_steps"]) for r in res if r["status"] == "ok")
             row = {"amplitude": a, "fault": spec.name, "runs": len(res),
-                   "failed": len(failed), "retries": _retries() - before,
+                   "failed": len(failed), "retries": _retries(substeps) - before,
                    "run_steps": steps, "wall_s": round(wall, 1),
                    "errors": [f"{r['config']} {r['estimator']} seed {r['seed']}: "
                               f"{r['error']}" for r in failed]}

@@ -168,10 +168,9 @@ class MMPFilterModel:
             raise TypeError(f"jacobian='tangent' needs the plant's step_and_jacobian; "
                             f"{type(plant).__name__} has none (use jacobian='central')")
         self.plant = _with_substeps(plant, substeps)
-        # the finer copies a failed run is stepped again with (built when needed)
-        self._refine = None if substeps is None else [
-            self.plant.substeps * 2 ** i for i in range(1, MAX_REFINE.bit_length())]
-        self._finer = {}
+        # the finer copies a failed run is stepped again with, by factor (built when
+        # needed); None: the plant's own step, whose errors are raised
+        self._finer = None if substeps is None else {}
         self.fd_step = float(fd_step)
         self.jacobian_rule = jacobian
         plant = self.plant
@@ -275,7 +274,7 @@ class MMPFilterModel:
         try:
             return call(x, w, d)
         except FloatingPointError:
-            if self._refine is None:
+            if self._finer is None:
                 raise
         # run by run: the stepper's numbers of a run do not depend on the other runs
         outs = [self._step_run(name, call, x[i:i + 1], w[i:i + 1], d[i:i + 1])
@@ -289,13 +288,14 @@ class MMPFilterModel:
             return call(x, w, d)
         except FloatingPointError as exc:
             first = exc
-        for substeps in self._refine:
-            if substeps not in self._finer:
-                self._finer[substeps] = _with_substeps(self.plant, substeps)
+        factor = 2
+        while factor <= MAX_REFINE:
+            if factor not in self._finer:
+                self._finer[factor] = _with_substeps(self.plant, factor * self.plant.substeps)
             try:
-                return getattr(self._finer[substeps], name)(x, w, d)
+                return getattr(self._finer[factor], name)(x, w, d)
             except FloatingPointError:
-                continue
+                factor *= 2
         raise first
 
     def jacobian(self, z, u):

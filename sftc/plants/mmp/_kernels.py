@@ -313,6 +313,34 @@ def _moved(j, y, x_p, v_p, w, d, pc, prm):
                      _relief_valve(y, prm), prm)
 
 
+def _fd_column(j, y, x_p, v_p, w, d, pc, f, gh, prm, central):
+    """Column j of I - gh (J * ratio), scaled, J[:, j] by a difference of f in state j
+    (value y): forward, (f(y + delta e_j) - f) / delta with delta = sqrt(eps) max(|y|,
+    floor) and f = f(y) given (the Newton matrix); or central, (f(y + delta e_j) - f(y -
+    delta e_j)) / (2 delta) with delta = 1e-6 max(|y|, floor) (the tangent's, as
+    _stepping._tangent_matrix; f unused). Returns the column as a 4-tuple."""
+    R = _RATIO + j
+    if central:
+        a = abs(y)
+        floor = prm[_FD + j]
+        dl = prm[_TANGENT_STEP] * (a if a >= floor else floor)
+        f = _moved(j, y - dl, x_p, v_p, w, d, pc, prm)
+        g = _moved(j, y + dl, x_p, v_p, w, d, pc, prm)
+        dl = 2.0 * dl
+    else:
+        dl = _delta(y, prm[_FD + j], prm)
+        g = _moved(j, y + dl, x_p, v_p, w, d, pc, prm)
+    return _column(g, f[0], f[1], f[2], f[3], dl, gh, 1.0 if j == 0 else 0.0,
+                   1.0 if j == 1 else 0.0, 1.0 if j == 2 else 0.0, 1.0 if j == 3 else 0.0,
+                   prm[R], prm[R + 4], prm[R + 8], prm[R + 12])
+
+
+def _inv_columns(c0, c1, c2, c3):
+    # the inverse (a 16-tuple, row by row) of the matrix with columns c0 .. c3
+    return _inv4(c0[0], c1[0], c2[0], c3[0], c0[1], c1[1], c2[1], c3[1],
+                 c0[2], c1[2], c2[2], c3[2], c0[3], c1[3], c2[3], c3[3])
+
+
 def _newton_matrix(x_p, v_p, P_h, P_r, w, d, prm, gh):
     """f(y) and the inverse of I - gh J(y), scaled, J by forward differences.
 
@@ -323,38 +351,12 @@ def _newton_matrix(x_p, v_p, P_h, P_r, w, d, prm, gh):
     """
     pc = _pieces(x_p, v_p, P_h, P_r, prm)
     Ph, Pr, F_frc, F_stop, V_h, V_r, Q1, Q2, Q3, Q4 = pc
-    f0, f1, f2, f3 = _assemble(x_p, v_p, Ph, Pr, w, d, F_frc, F_stop, V_h, V_r,
-                               Q1, Q2, Q3, Q4, prm)
-    R = _RATIO
-    dl = _delta(x_p, prm[_FD], prm)
-    g = _moved(0, x_p + dl, x_p, v_p, w, d, pc, prm)
-    m00, m10, m20, m30 = _column(g, f0, f1, f2, f3, dl, gh, 1.0, 0.0, 0.0, 0.0,
-                                 prm[R], prm[R + 4], prm[R + 8], prm[R + 12])
-    dl = _delta(v_p, prm[_FD + 1], prm)
-    g = _moved(1, v_p + dl, x_p, v_p, w, d, pc, prm)
-    m01, m11, m21, m31 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 1.0, 0.0, 0.0,
-                                 prm[R + 1], prm[R + 5], prm[R + 9], prm[R + 13])
-    dl = _delta(P_h, prm[_FD + 2], prm)
-    g = _moved(2, P_h + dl, x_p, v_p, w, d, pc, prm)
-    m02, m12, m22, m32 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 1.0, 0.0,
-                                 prm[R + 2], prm[R + 6], prm[R + 10], prm[R + 14])
-    dl = _delta(P_r, prm[_FD + 3], prm)
-    g = _moved(3, P_r + dl, x_p, v_p, w, d, pc, prm)
-    m03, m13, m23, m33 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 0.0, 1.0,
-                                 prm[R + 3], prm[R + 7], prm[R + 11], prm[R + 15])
-    Minv = _inv4(m00, m01, m02, m03, m10, m11, m12, m13, m20, m21, m22, m23,
-                 m30, m31, m32, m33)
-    return f0, f1, f2, f3, Minv
-
-
-def _central(j, y, x_p, v_p, w, d, pc, prm):
-    # f(y + delta e_j), f(y - delta e_j) (4 + 4 values) and 2 delta, delta = 1e-6
-    # max(|y_j|, floor_j), as _stepping._tangent_matrix
-    a = abs(y)
-    floor = prm[_FD + j]
-    dl = prm[_TANGENT_STEP] * (a if a >= floor else floor)
-    gm = _moved(j, y - dl, x_p, v_p, w, d, pc, prm)
-    return _moved(j, y + dl, x_p, v_p, w, d, pc, prm), gm[0], gm[1], gm[2], gm[3], 2.0 * dl
+    f = _assemble(x_p, v_p, Ph, Pr, w, d, F_frc, F_stop, V_h, V_r, Q1, Q2, Q3, Q4, prm)
+    Minv = _inv_columns(_fd_column(0, x_p, x_p, v_p, w, d, pc, f, gh, prm, False),
+                        _fd_column(1, v_p, x_p, v_p, w, d, pc, f, gh, prm, False),
+                        _fd_column(2, P_h, x_p, v_p, w, d, pc, f, gh, prm, False),
+                        _fd_column(3, P_r, x_p, v_p, w, d, pc, f, gh, prm, False))
+    return f[0], f[1], f[2], f[3], Minv
 
 
 def _tangent_matrix(x_p, v_p, P_h, P_r, w, d, prm, gh):
@@ -362,21 +364,11 @@ def _tangent_matrix(x_p, v_p, P_h, P_r, w, d, prm, gh):
     _stepping._tangent_matrix (2e-10 of rounding error where the Newton matrix's forward
     differences carry sqrt(eps)). Returns the inverse as a 16-tuple, row by row."""
     pc = _pieces(x_p, v_p, P_h, P_r, prm)
-    R = _RATIO
-    g, f0, f1, f2, f3, dl = _central(0, x_p, x_p, v_p, w, d, pc, prm)
-    m00, m10, m20, m30 = _column(g, f0, f1, f2, f3, dl, gh, 1.0, 0.0, 0.0, 0.0,
-                                 prm[R], prm[R + 4], prm[R + 8], prm[R + 12])
-    g, f0, f1, f2, f3, dl = _central(1, v_p, x_p, v_p, w, d, pc, prm)
-    m01, m11, m21, m31 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 1.0, 0.0, 0.0,
-                                 prm[R + 1], prm[R + 5], prm[R + 9], prm[R + 13])
-    g, f0, f1, f2, f3, dl = _central(2, P_h, x_p, v_p, w, d, pc, prm)
-    m02, m12, m22, m32 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 1.0, 0.0,
-                                 prm[R + 2], prm[R + 6], prm[R + 10], prm[R + 14])
-    g, f0, f1, f2, f3, dl = _central(3, P_r, x_p, v_p, w, d, pc, prm)
-    m03, m13, m23, m33 = _column(g, f0, f1, f2, f3, dl, gh, 0.0, 0.0, 0.0, 1.0,
-                                 prm[R + 3], prm[R + 7], prm[R + 11], prm[R + 15])
-    return _inv4(m00, m01, m02, m03, m10, m11, m12, m13, m20, m21, m22, m23,
-                 m30, m31, m32, m33)
+    f = (0.0, 0.0, 0.0, 0.0)  # not used by central differences
+    return _inv_columns(_fd_column(0, x_p, x_p, v_p, w, d, pc, f, gh, prm, True),
+                        _fd_column(1, v_p, x_p, v_p, w, d, pc, f, gh, prm, True),
+                        _fd_column(2, P_h, x_p, v_p, w, d, pc, f, gh, prm, True),
+                        _fd_column(3, P_r, x_p, v_p, w, d, pc, f, gh, prm, True))
 
 
 def _solve(m, g0, g1, g2, g3):
@@ -606,8 +598,8 @@ def _simulate_parallel(X0, W, D, prm, Ts, substeps, method, mh, X, status, info,
 
 
 _HELPERS = (_clip, _floored, _stop_force, _friction, _volumes, _check_valve, _relief_valve,
-            _assemble, _rhs, _inv4, _delta, _column, _pieces, _moved, _newton_matrix,
-            _central, _tangent_matrix, _solve, _newton_stage, _sdirk2_substep,
+            _assemble, _rhs, _inv4, _delta, _column, _pieces, _moved, _fd_column,
+            _inv_columns, _newton_matrix, _tangent_matrix, _solve, _newton_stage, _sdirk2_substep,
             _matmul4, _sdirk2_tangent, _rk4_substep, _advance, _step_run, _simulate_run)
 _KERNELS = {("step", False): _step_serial, ("step", True): _step_parallel,
             ("simulate", True): _simulate_parallel}

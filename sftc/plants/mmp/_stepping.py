@@ -42,10 +42,15 @@ def _f_and_jacobian(y, w, d, p):
     return F[0], J
 
 
+def _iteration_inverse(J, gh):
+    """The inverse of I - gh J in the scaled coordinates y / _STATE_SCALE; J (N, 4, 4)."""
+    return np.linalg.inv(_EYE4 - gh[:, None, None] * (J * _SCALE_RATIO))
+
+
 def _newton_matrix(y, w, d, p, gh):
     """f(y) and the inverse of I - gh J(y) in the scaled coordinates y / _STATE_SCALE."""
     f, J = _f_and_jacobian(y, w, d, p)
-    return f, np.linalg.inv(_EYE4 - gh[:, None, None] * (J * _SCALE_RATIO))
+    return f, _iteration_inverse(J, gh)
 
 
 def _tangent_matrix(y, w, d, p, gh):
@@ -66,7 +71,7 @@ def _tangent_matrix(y, w, d, p, gh):
     Y[4 + j, :, j] -= delta.T
     F = _rhs(Y.reshape(8 * n, 4), np.tile(w, 8), np.tile(d, 8), p).reshape(8, n, 4)
     J = ((F[:4] - F[4:]) / (2.0 * delta.T[:, :, None])).transpose(1, 2, 0)  # J[n, i, j]
-    return np.linalg.inv(_EYE4 - gh[:, None, None] * (J * _SCALE_RATIO))
+    return _iteration_inverse(J, gh)
 
 
 def _newton_stage(c, Y, w, d, p, gh, Minv):
