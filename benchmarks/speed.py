@@ -44,7 +44,7 @@ import sftc
 from sftc import casestudy
 from sftc.detection import SensorFaultCompensator
 from sftc.pid import PAPER_GAINS, PID
-from sftc.scenario import paper_scenario
+from sftc.casestudy.scenario import paper_scenario
 from sftc.casestudy import THRESHOLD
 from sftc.simulate import LinearPlant, simulate_closed_loop
 

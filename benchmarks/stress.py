@@ -28,7 +28,7 @@ import sys
 import time
 import warnings
 
-from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, _configuration, run_campaign
+from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, configuration, run_campaign
 
 CONFIGS = ("dual-sensor", "paper-mismatch")
 ESTIMATORS = ("uio", "none")
@@ -44,7 +44,7 @@ def faults():
 def _retries(substeps):
     # the plants of the configurations, which the campaign builds once per process (not
     # the copies that step the plant-model filters' models)
-    return sum(_configuration(c, substeps).plant.retries for c in CONFIGS)
+    return sum(configuration(c, substeps).plant.retries for c in CONFIGS)
 
 
 def stress(seeds=20, amplitudes=(0.0045, 3.0, 6.0, 9.1), t_final=4.0, substeps=8,

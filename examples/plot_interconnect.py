@@ -21,7 +21,7 @@ import sftc
 from sftc.casestudy import THRESHOLD
 from sftc.detection import SensorFaultCompensator
 from sftc.pid import PAPER_GAINS
-from sftc.scenario import paper_fault, reference
+from sftc.casestudy.scenario import paper_fault, reference
 
 Ts = 1e-3
 A = [[1, 0.001, 0], [0, 0.9998, 0.0005], [0, -0.2911, 0.2311]]  # the paper's A_k

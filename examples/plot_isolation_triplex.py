@@ -24,9 +24,9 @@ import numpy as np
 import sftc
 from sftc.casestudy import dual_sensor_model
 from sftc.pid import PAPER_GAINS
-from sftc.scenario import paper_scenario
+from sftc.casestudy.scenario import paper_scenario
 from sftc.simulate import simulate_closed_loop
-from sftc.triplex import NOISE_STD, build_triplex, triplex_model
+from sftc.casestudy.triplex import NOISE_STD, build_triplex, triplex_model
 
 two, Dd = dual_sensor_model()
 print(sftc.isolability(two, Dd=Dd))

@@ -23,7 +23,7 @@ disturbance; the two configurations are simulated in two parallel processes. The
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sftc import reproduce
+from sftc.casestudy import reproduce
 from sftc.casestudy import run_case_study
 
 results = run_case_study(["paper-mismatch", "dual-sensor"], workers=2)

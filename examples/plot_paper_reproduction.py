@@ -26,7 +26,7 @@ beside the paper's Tables 2 and 3.
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sftc import reproduce
+from sftc.casestudy import reproduce
 from sftc.casestudy import run_case_study
 
 results = run_case_study(["paper"])

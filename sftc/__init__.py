@@ -1,18 +1,34 @@
 """sftc: sensor fault-tolerant control on python-control.
 
-The pipeline, one module each:
+The pipeline, in the order a loop is built (one concept a module):
 
-========================  ==============================================================
-plant                     ``sftc.plants.mmp`` (the KYB mini motion package case study)
-augmentation              :func:`augment` -> :class:`DescriptorSystem`, eq (18)/(39)
-diagnosis                 :func:`uio_conditions`, conditions (26)-(28) and Lemma 1
-design                    :func:`design_uio`, Theorems 1 and 2, LMIs (31)/(32), (45)/(46)
-observer                  :class:`UnknownInputObserver` (19), :class:`LipschitzUIO` (41)
-detection, compensation   residual (55), threshold switch and compensation (56)
-isolation                 :func:`isolability`, :func:`design_uio_bank` -> :class:`UIOBank`
-residual tests            :func:`residual_covariance`, chi2 / CUSUM / GLR thresholds
-evaluation                ``sftc.metrics``, eqs (59)-(61)
-========================  ==============================================================
+=========================  =============================================================
+plant                      :mod:`sftc.plants` (the batched plant of the loop,
+                           :mod:`sftc.plants.base`; the KYB mini motion package
+                           :mod:`sftc.plants.mmp`; a flexible-joint arm)
+augmentation               :mod:`sftc.descriptor`: :func:`augment` ->
+                           :class:`DescriptorSystem`, eq (18)/(39)
+diagnosis                  :mod:`sftc.conditions`: :func:`uio_conditions`, (26)-(28) and
+                           Lemma 1; :mod:`sftc.regions` (LMI regions)
+design                     :mod:`sftc.design`: :func:`design_uio`, Theorems 1 and 2, LMIs
+                           (31)/(32), (45)/(46) (:mod:`sftc.lmi`, :mod:`sftc.lipschitz`)
+observer                   :mod:`sftc.observer`: :class:`UnknownInputObserver` (19),
+                           :class:`LipschitzUIO` (41)
+detection, compensation    :mod:`sftc.detection`: residual (55), switch and compensation
+                           (56)
+isolation                  :mod:`sftc.isolation` (:func:`isolability`, the decision),
+                           :mod:`sftc.bank` (:func:`design_uio_bank` -> :class:`UIOBank`),
+                           :mod:`sftc.residual_tests` (chi2 / CUSUM / GLR thresholds)
+control loop               :mod:`sftc.pid`, :mod:`sftc.faults` (fault library),
+                           :mod:`sftc.simulate` (:func:`simulate_closed_loop`),
+                           :mod:`sftc.interconnect` (python-control systems)
+evaluation                 :mod:`sftc.metrics`, eqs (59)-(61); :mod:`sftc.baselines`
+                           (EKF/UKF); :mod:`sftc.campaign` (Monte Carlo campaigns)
+=========================  =============================================================
+
+The MMP case study of the paper lives in :mod:`sftc.casestudy` (configurations, the
+scenario (57)-(58), the triplex bank, the Theorem-2 analysis, ``sftc reproduce``); the
+library never imports it.
 
 Heavy dependencies (python-control, cvxpy) are imported on first use, so
 ``import sftc`` and ``sftc --help`` stay fast.
@@ -20,7 +36,7 @@ Heavy dependencies (python-control, cvxpy) are imported on first use, so
 
 import importlib
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 # public name -> defining module (imported lazily on first attribute access)
 _LAZY = {
@@ -51,8 +67,8 @@ _LAZY = {
     "SensorFaultHook": "sftc.simulate",
     "isolability": "sftc.isolation",
     "IsolabilityReport": "sftc.isolation",
-    "design_uio_bank": "sftc.isolation",
-    "UIOBank": "sftc.isolation",
+    "design_uio_bank": "sftc.bank",
+    "UIOBank": "sftc.bank",
     "IsolationResult": "sftc.isolation",
     "residual_covariance": "sftc.residual_tests",
     "ftc_interconnect": "sftc.interconnect",
@@ -60,10 +76,10 @@ _LAZY = {
     "Campaign": "sftc.campaign",
     "FaultSpec": "sftc.campaign",
     "run_campaign": "sftc.campaign",
-    "load_campaign": "sftc.campaign_file",
+    "load_campaign": "sftc.campaign",
     "read_results": "sftc.results",
-    "Scenario": "sftc.scenario",
-    "paper_scenario": "sftc.scenario",
+    "Scenario": "sftc.casestudy.scenario",
+    "paper_scenario": "sftc.casestudy.scenario",
     "UIODesignError": "sftc.exceptions",
     "UIOExistenceError": "sftc.exceptions",
     "InfeasibleDesignError": "sftc.exceptions",
@@ -72,10 +88,17 @@ _LAZY = {
     "NotFittedError": "sftc.exceptions",
 }
 
+# submodules reachable under a shorter, earlier name (``from sftc import reproduce``)
+_MODULE_ALIASES = {"reproduce": "sftc.casestudy.reproduce"}
+
 __all__ = sorted(_LAZY) + ["__version__"]
 
 
 def __getattr__(name):
+    if name in _MODULE_ALIASES:
+        value = importlib.import_module(_MODULE_ALIASES[name])
+        globals()[name] = value
+        return value
     try:
         module = _LAZY[name]
     except KeyError:

@@ -190,6 +190,14 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
     smallest and largest step of ``t`` and, in columns 2-6, a sum that is NaN exactly
     when a value of ``t``, ``R``, ``S``, ``Dist`` or ``V`` it read is not finite
     (``v * 0`` is 0 for finite ``v``, NaN for inf and NaN).
+
+    Why one long function: numba compiles it as one kernel, and each time step's six
+    stages (measure, correct (19), residual and alarm (55)-(56), compensate, PID, advance
+    plant and observer) are written out inline over the run index so that every
+    intermediate stays in registers or a per-thread scratch row; a call per stage would
+    cost a function boundary per stage, run and sample (the loop's whole budget is a few
+    tens of ns per run-step, ``benchmarks/speed.py``). It is checked line for line
+    against the numpy loop (``tests/test_fast.py``: every signal to 1e-9, alarms equal).
     """
     N = X0.shape[0]
     T = R.shape[1]

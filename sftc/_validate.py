@@ -151,3 +151,219 @@ def check_name(name, arg="name", allow_none=True):
         raise TypeError(f"{arg} must be a str{' or None' if allow_none else ''}; found "
                         f"{type(name).__name__}")
     return name
+
+# ------------------------------------------------------------- times, trajectories, seeds
+#: tolerance (s) used when a time is compared with a breakpoint or a window bound
+TIME_TOL = 1e-9
+
+
+# --------------------------------------------------------------------------- helpers
+def as_generator(seed):
+    """Return a ``numpy.random.Generator`` for ``seed``.
+
+    Parameters
+    ----------
+    seed : int, numpy.random.Generator, numpy.random.SeedSequence or None
+        An ``int`` (>= 0) or a ``SeedSequence`` seeds a new PCG64 generator; a
+        ``Generator`` is returned unchanged (its stream is shared with the caller);
+        ``None`` gives a generator seeded from OS entropy (not reproducible).
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    TypeError
+        If ``seed`` is of another type (``bool`` and ``float`` included).
+    ValueError
+        If ``seed`` is a negative integer.
+
+    Examples
+    --------
+    >>> a = as_generator(7).random()
+    >>> b = as_generator(7).random()
+    >>> a == b
+    True
+    >>> rng = as_generator(1)
+    >>> as_generator(rng) is rng
+    True
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if seed is None or isinstance(seed, np.random.SeedSequence):
+        return np.random.default_rng(seed)
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+        raise TypeError(
+            "seed must be an int >= 0, a numpy.random.Generator, a SeedSequence or None; "
+            f"found {type(seed).__name__}"
+        )
+    if seed < 0:
+        raise ValueError(f"seed must be a non-negative int; found {seed}")
+    return np.random.default_rng(int(seed))
+
+
+def real(name, value, *, positive=False, nonneg=False, allow_none=False):
+    """Return ``value`` as a finite float, checking its sign ."""
+    if type(value) is not float:  # the common case first (a PID is built per simulation)
+        if value is None:
+            if allow_none:
+                return None
+            raise TypeError(f"{name} must be a real number; found None")
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise TypeError(f"{name} must be a real number; found {type(value).__name__}")
+        value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite; found {value}")
+    if positive and value <= 0:
+        raise ValueError(f"{name} must be positive; found {value}")
+    if nonneg and value < 0:
+        raise ValueError(f"{name} must be non-negative; found {value}")
+    return value
+
+
+def as_timepts(timepts, name="timepts"):
+    """Return ``timepts`` as a finite, strictly increasing 1-D float array ."""
+    try:
+        t = np.asarray(timepts, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{name} must be a 1-D array of times; found {type(timepts).__name__}"
+        ) from None
+    if t.ndim != 1 or t.size == 0:
+        raise ValueError(
+            f"{name} must be a non-empty 1-D array; found an array of shape {t.shape}"
+        )
+    if not np.all(np.isfinite(t)):
+        idx = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise ValueError(f"{name} must be finite; found {t[idx]} at index {idx}")
+    if t.size > 1 and np.any(np.diff(t) <= 0):
+        idx = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise ValueError(
+            f"{name} must be strictly increasing; found {name}[{idx}]={t[idx]} "
+            f">= {name}[{idx + 1}]={t[idx + 1]}"
+        )
+    return t
+
+
+def as_traj(name, value, n_time=None):
+    """Return a finite float array of shape (T,) or (N, T) (time last)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{name} must be an array of numbers; found {type(value).__name__}"
+        ) from None
+    if arr.ndim not in (1, 2) or arr.shape[-1] == 0:
+        raise ValueError(
+            f"{name} must have shape (T,) or (N, T) with T > 0; found shape {arr.shape}"
+        )
+    if n_time is not None and arr.shape[-1] != n_time:
+        raise ValueError(
+            f"{name} must have {n_time} samples along its last (time) axis; "
+            f"found shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise ValueError(f"{name} must be finite; found {arr[bad]} at index {bad}")
+    return arr
+
+
+def as_times(t, name="t"):
+    """Return ``t`` as a finite float array (any shape) and whether it was scalar."""
+    try:
+        arr = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{name} must be a real number or array; found {type(t).__name__}"
+        ) from None
+    if not np.all(np.isfinite(arr)):
+        bad = arr[~np.isfinite(arr)].flat[0]
+        raise ValueError(f"{name} must be finite; found {bad}")
+    return arr, arr.ndim == 0
+
+
+def check_substeps(substeps):
+    """``substeps`` as None (the plant's default) or an int >= 1."""
+    if substeps is not None and (isinstance(substeps, bool) or not isinstance(
+            substeps, numbers.Integral) or substeps < 1):
+        raise ValueError("substeps must be None (the plant's default) or an int >= 1; "
+                         f"found {substeps!r}")
+    return None if substeps is None else int(substeps)
+
+
+def check_output_path(path, option, *, directory=False):
+    """Check, before any work, that a command can write its output at ``path``.
+
+    A directory (``directory=True``) is created if needed and must take a new file; a
+    file's directory must exist, the file must not be a directory and must open for
+    appending (a file that did not exist is removed again). Nothing is overwritten.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    option : str
+        The option that gave the path, for the message (``"--out"``).
+    directory : bool
+        ``path`` is a directory rather than a file.
+
+    Raises
+    ------
+    OSError
+        With a one-line message naming the option, the path and the reason.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> check_output_path(os.path.join(d, "new", "dir"), "--out", directory=True)
+    >>> check_output_path(os.path.join(d, "missing", "x.json"), "--json")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: --json ...x.json: the directory ...missing does not exist
+    """
+    import os
+    import tempfile
+
+    path = os.fspath(path)
+    if directory:
+        if os.path.exists(path) and not os.path.isdir(path):
+            raise NotADirectoryError(f"{option} {path}: exists and is not a directory")
+        try:
+            os.makedirs(path, exist_ok=True)
+            with tempfile.TemporaryFile(dir=path):
+                pass
+        except OSError as exc:
+            raise type(exc)(f"{option} {path}: cannot write there "
+                            f"({exc.strerror or exc})") from None
+        return
+    if os.path.isdir(path):
+        raise IsADirectoryError(f"{option} {path}: is a directory, not a file")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise FileNotFoundError(f"{option} {path}: the directory {parent} does not exist")
+    existed = os.path.exists(path)
+    try:
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        raise type(exc)(f"{option} {path}: cannot write it ({exc.strerror or exc})") from None
+    if not existed:
+        os.remove(path)
+
+
+def describe(value):
+    """What a bad array argument was, for an error message: its shape when it holds
+    numbers, else the value itself (shortened)."""
+    try:
+        if np.asarray(value).dtype.kind in "biuf":
+            return f"shape {np.shape(value)}"
+    except (TypeError, ValueError):  # ragged nested sequences
+        pass
+    return brief(value)
+
+
+def brief(value):
+    """``repr(value)``, shortened to 60 characters for an error message."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -17,7 +17,7 @@ Execution: in-process by default, ``--workers N`` processes, or ``--dask ADDRESS
 (``--dask local`` starts a ``distributed.LocalCluster``); the numbers are the same.
 
 Durable campaigns: ``--campaign FILE.toml`` reads the campaign from a file
-(:mod:`sftc.campaign_file`; it replaces ``--runs``, ``--faults``, ``--estimators``,
+(:func:`sftc.campaign.load_campaign`; it replaces ``--runs``, ``--faults``, ``--estimators``,
 ``--configs``, ``--t-final``, ``--noise``, ``--batch-size`` and ``--kalman``); ``--results FILE``
 streams every finished run to a JSON Lines file (:mod:`sftc.results`);
 ``--resume`` continues such a file after a crash, running only what is missing;
@@ -128,7 +128,7 @@ _CAMPAIGN_OPTIONS = {"runs": "--runs", "faults": "--faults", "estimators": "--es
 def campaign_from_args(args):
     """The :class:`~sftc.campaign.Campaign` of parsed arguments.
 
-    From ``--campaign FILE`` (:func:`sftc.campaign_file.load_campaign`) when given,
+    From ``--campaign FILE`` (:func:`sftc.campaign.load_campaign`) when given,
     else from the campaign options, :data:`DEFAULTS` for those not given.
 
     Examples
@@ -148,7 +148,7 @@ def campaign_from_args(args):
         if given:
             raise ValueError(f"--campaign FILE describes the whole campaign; it cannot be "
                              f"combined with {', '.join(given)}")
-        from .campaign_file import load_campaign
+        from .campaign import load_campaign
 
         return load_campaign(args.campaign)
     opt = {name: DEFAULTS[name] if getattr(args, name, None) is None else getattr(args, name)
@@ -178,18 +178,16 @@ def cost_table(campaign, steps=2000):
     >>> sorted(cost["paper"]["uio"]), cost["paper"]["uio"]["N=1"] > 0
     (['N=1', 'N=2'], True)
     """
-    from .campaign import estimator_cost
-    from .campaign._estimators import _FACTORIES
-    from .campaign._evaluate import _configuration
+    from .campaign import configuration, estimator_cost, make_estimator
 
     rows, data = [], {}
     N = campaign.batch_size
     for c in campaign.configs:
-        cfg = _configuration(c, campaign.substeps)
+        cfg = configuration(c, campaign.substeps)
         data[c] = {}
         for e in campaign.estimators:
             try:
-                est = _FACTORIES[e](cfg, campaign)
+                est = make_estimator(e, cfg, campaign)
                 if est is None:
                     continue
                 one = estimator_cost(est, N=1, steps=steps)
@@ -369,7 +367,7 @@ def write_roc(campaign, path, *, config="triplex", fault=None, horizon=0.1):
     """
     from .campaign import bank_records
     from .exceptions import require
-    from .triplex import FALSE_ALARM
+    from .casestudy.triplex import FALSE_ALARM
 
     mpl = require("matplotlib", "plot")
     mpl.use("Agg")
@@ -503,7 +501,7 @@ def main(args):
     import math
 
     from .campaign import isolation_table, run_campaign
-    from .cli import check_output_path
+    from ._validate import check_output_path
 
     try:  # everything is checked before any work: a one-line error, exit status 2
         campaign = campaign_from_args(args)

@@ -8,67 +8,8 @@ import argparse
 import json
 import sys
 
-from . import __version__
-
-
-def check_output_path(path, option, *, directory=False):
-    """Check, before any work, that a command can write its output at ``path``.
-
-    A directory (``directory=True``) is created if needed and must take a new file; a
-    file's directory must exist, the file must not be a directory and must open for
-    appending (a file that did not exist is removed again). Nothing is overwritten.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-    option : str
-        The option that gave the path, for the message (``"--out"``).
-    directory : bool
-        ``path`` is a directory rather than a file.
-
-    Raises
-    ------
-    OSError
-        With a one-line message naming the option, the path and the reason.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> d = tempfile.mkdtemp()
-    >>> check_output_path(os.path.join(d, "new", "dir"), "--out", directory=True)
-    >>> check_output_path(os.path.join(d, "missing", "x.json"), "--json")
-    Traceback (most recent call last):
-    ...
-    FileNotFoundError: --json ...x.json: the directory ...missing does not exist
-    """
-    import os
-    import tempfile
-
-    path = os.fspath(path)
-    if directory:
-        if os.path.exists(path) and not os.path.isdir(path):
-            raise NotADirectoryError(f"{option} {path}: exists and is not a directory")
-        try:
-            os.makedirs(path, exist_ok=True)
-            with tempfile.TemporaryFile(dir=path):
-                pass
-        except OSError as exc:
-            raise type(exc)(f"{option} {path}: cannot write there "
-                            f"({exc.strerror or exc})") from None
-        return
-    if os.path.isdir(path):
-        raise IsADirectoryError(f"{option} {path}: is a directory, not a file")
-    parent = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(parent):
-        raise FileNotFoundError(f"{option} {path}: the directory {parent} does not exist")
-    existed = os.path.exists(path)
-    try:
-        with open(path, "a"):
-            pass
-    except OSError as exc:
-        raise type(exc)(f"{option} {path}: cannot write it ({exc.strerror or exc})") from None
-    if not existed:
-        os.remove(path)
+from ._version import __version__
+from ._validate import check_output_path
 
 
 def _cmd_design_example(args):
@@ -81,19 +22,20 @@ def _cmd_design_example(args):
             return 2
     import numpy as np
 
-    import sftc
-    from sftc.plants.mmp import mmp_paper_model, mmp_paper_disturbance_matrix
+    from .conditions import uio_conditions
+    from .design import design_uio
+    from .plants.mmp import mmp_paper_disturbance_matrix, mmp_paper_model
+    from .regions import Disk
 
     paper = mmp_paper_model()
     print("The paper's one-sensor design (q = p = 1):")
-    print(sftc.uio_conditions(paper, Dd=mmp_paper_disturbance_matrix(),
-                              region=sftc.Disk(0.1, 0.01)))
+    print(uio_conditions(paper, Dd=mmp_paper_disturbance_matrix(), region=Disk(0.1, 0.01)))
     import control as ct
 
     two = ct.ss(paper.A, paper.B, np.vstack([paper.C, paper.C]), 0, dt=paper.dt)
-    region = sftc.Disk(args.center, args.radius)
-    obs = sftc.design_uio(two, Fs=[[1.0], [0.0]], Dd=mmp_paper_disturbance_matrix(),
-                          region=region)
+    region = Disk(args.center, args.radius)
+    obs = design_uio(two, Fs=[[1.0], [0.0]], Dd=mmp_paper_disturbance_matrix(),
+                     region=region)
     print("\nWith a second, healthy position sensor (p = 2, q = 1):")
     print(obs)
     print(obs.certificate)
@@ -133,7 +75,7 @@ def build_parser():
 
 def _register_optional(sub):
     """Subcommands that live in other modules (registered without importing them)."""
-    for module, name in (("sftc.reproduce", "reproduce"), ("sftc.benchmark", "benchmark")):
+    for module, name in (("sftc.casestudy.reproduce", "reproduce"), ("sftc.benchmark", "benchmark")):
         try:
             import importlib.util
 

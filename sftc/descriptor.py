@@ -185,7 +185,7 @@ class DescriptorSystem:
         )
 
 
-def _check_sys(sys):
+def check_sys(sys):
     import control as ct
 
     if not isinstance(sys, ct.StateSpace):
@@ -293,7 +293,7 @@ def augment(sys, Fs=None, Dd=None):
     array([[1., 1.],
            [1., 0.]])
     """
-    sys = _check_sys(sys)
+    sys = check_sys(sys)
     A = np.asarray(sys.A, dtype=float)
     B = np.asarray(sys.B, dtype=float)
     C = np.asarray(sys.C, dtype=float)

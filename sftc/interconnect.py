@@ -183,7 +183,7 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
     from .detection import SensorFaultCompensator
     from .observer import UnknownInputObserver
     from .pid import PID
-    from .simulate import _check_timing, _pid_settings
+    from ._loop import check_timing, pid_settings
 
     if not isinstance(observer, UnknownInputObserver):
         raise TypeError("observer must be an sftc.UnknownInputObserver or sftc.LipschitzUIO; "
@@ -193,7 +193,7 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
     Fs, Dd = _check_plant(plant, Fs, Dd)
     n, m, p, q = plant.nstates, plant.ninputs, plant.noutputs, Fs.shape[1]
     dt = plant.dt
-    _check_timing(np.zeros(1), plant, observer, pid)  # dt of plant = observer = pid
+    check_timing(np.zeros(1), plant, observer, pid)  # dt of plant = observer = pid
     if threshold is None:
         raise ValueError("threshold is required: the alarm level k of (56), in the units "
                          "of y (see sftc.simulate_closed_loop)")
@@ -214,7 +214,7 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
         raise ValueError(f"feedback must be a measurement index in [0, {p}); found "
                          f"{feedback!r}")
     ctrl = pid if isinstance(pid, PID) else PID(dt=1.0 if dt is True else float(dt),
-                                                **_pid_settings(pid))
+                                                **pid_settings(pid))
     blocks = [
         with_sensor_faults(plant, Fs, Dd=Dd, name="plant"),
         observer.to_iosystem(name="uio", residual=residual),

@@ -71,6 +71,22 @@ def _jacobian(fun, x, n_out, rel_step):
     return J
 
 
+def _input_box(u):
+    """``u`` of :func:`lipschitz_bound` checked: (u, None) for a fixed input vector (or
+    None), (box, box) for a 2 x m box ``[u_lower, u_upper]``."""
+    if u is None:
+        return None, None
+    ua = np.asarray(u, dtype=float)
+    if ua.ndim != 2:
+        return as_vector("u", ua), None
+    if ua.shape[0] != 2:
+        raise ValueError("u must be a vector or a 2 x m box [u_lower, u_upper]; "
+                         f"found shape {ua.shape}")
+    if not np.all(ua[0] <= ua[1]) or not np.all(np.isfinite(ua)):
+        raise ValueError(f"u box must have finite u[0] <= u[1]; found {ua.tolist()}")
+    return ua, ua
+
+
 def lipschitz_bound(phi, lower, upper, *, u=None, G_phi=None, H_phi=None, samples=256,
                     starts=4, seed=None, jacobian=None, rel_step=1e-6, leak_tol=1e-6):
     """Estimate the structured Lipschitz constant zeta of ``phi`` over a box.
@@ -148,19 +164,7 @@ def lipschitz_bound(phi, lower, upper, *, u=None, G_phi=None, H_phi=None, sample
     for name, val, lo in (("samples", samples, 1), ("starts", starts, 0)):
         if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
             raise ValueError(f"{name} must be an integer >= {lo}; found {val!r}")
-    u_box = None
-    if u is not None:
-        ua = np.asarray(u, dtype=float)
-        if ua.ndim == 2:
-            if ua.shape[0] != 2:
-                raise ValueError("u must be a vector or a 2 x m box [u_lower, u_upper]; "
-                                 f"found shape {ua.shape}")
-            if not np.all(ua[0] <= ua[1]) or not np.all(np.isfinite(ua)):
-                raise ValueError(f"u box must have finite u[0] <= u[1]; found {ua.tolist()}")
-            u_box = ua
-        else:
-            ua = as_vector("u", ua)
-        u = ua
+    u, u_box = _input_box(u)
     G = np.eye(n) if G_phi is None else as_matrix("G_phi", G_phi, (n, None))
     Hx = np.eye(n) if H_phi is None else as_matrix("H_phi", H_phi, (None, n))
     Gp, Hp = np.linalg.pinv(G), np.linalg.pinv(Hx)

@@ -23,10 +23,11 @@ import math
 
 import numpy as np
 
-from sftc.faults import _TIME_TOL, _as_timepts, _as_traj, _real
-from sftc.scenario import PAPER_WINDOWS
+from ._validate import TIME_TOL, as_timepts, as_traj, real
 
 __all__ = [
+    "PAPER_WINDOWS",
+    "isolation_metrics",
     "e_ck",
     "e_ckmax_literal",
     "e_smax",
@@ -45,6 +46,9 @@ __all__ = [
     "PAPER_TABLE2",
     "PAPER_TABLE3",
 ]
+
+#: The evaluation windows of Tables 2 and 3 (s), over which (60) and (61) are taken.
+PAPER_WINDOWS = [(0.2, 5.0), (5.0, 9.0), (0.2, 9.0), (9.0, 15.0)]
 
 #: Table 2 of the paper (d_k = 0), rows in the order of ``PAPER_WINDOWS``; e_ckmax in the
 #: signals' unit (printed as "mm"), performance in %
@@ -84,8 +88,8 @@ def _out(x):
 
 def _pair(name_a, a, name_b, b):
     """Validate two trajectories that must broadcast along time (internal)."""
-    a = _as_traj(name_a, a)
-    b = _as_traj(name_b, b, a.shape[-1])
+    a = as_traj(name_a, a)
+    b = as_traj(name_b, b, a.shape[-1])
     if a.ndim == 2 and b.ndim == 2 and a.shape[0] != b.shape[0]:
         raise ValueError(
             f"{name_a} and {name_b} must have the same number of runs; "
@@ -96,11 +100,11 @@ def _pair(name_a, a, name_b, b):
 
 def _window(t, t0, t1):
     """Validated window mask (internal)."""
-    t0 = _real("t0", t0)
-    t1 = float(t[-1]) if t1 is None else _real("t1", t1)
+    t0 = real("t0", t0)
+    t1 = float(t[-1]) if t1 is None else real("t1", t1)
     if t1 < t0:
         raise ValueError(f"t1 must be >= t0={t0}; found t1={t1}")
-    mask = (t >= t0 - _TIME_TOL) & (t <= t1 + _TIME_TOL)
+    mask = (t >= t0 - TIME_TOL) & (t <= t1 + TIME_TOL)
     if not np.any(mask):
         raise ValueError(
             f"the window [{t0}, {t1}] contains no sample of timepts "
@@ -143,9 +147,9 @@ def _intervals(intervals):
 
 
 def _in_interval(t, t_on, t_off):
-    mask = t >= t_on - _TIME_TOL
+    mask = t >= t_on - TIME_TOL
     if math.isfinite(t_off):
-        mask &= t < t_off - _TIME_TOL
+        mask &= t < t_off - TIME_TOL
     return mask
 
 
@@ -259,7 +263,7 @@ def e_smax(s):
     >>> e_smax([0.0, 1.75, -0.5])
     2.25
     """
-    s = _as_traj("s", s)
+    s = as_traj("s", s)
     return _out(np.max(s, axis=-1) - np.min(s, axis=-1))
 
 
@@ -421,7 +425,7 @@ def window_mask(timepts, t0, t1=None):
     >>> window_mask(np.arange(6) * 0.1, 0.2, 0.4).tolist()
     [False, False, True, True, True, False]
     """
-    return _window(_as_timepts(timepts), t0, t1)
+    return _window(as_timepts(timepts), t0, t1)
 
 
 def window_metrics(timepts, y_r, x_true, y_ck, s, s_hat=None, windows=None):
@@ -464,14 +468,14 @@ def window_metrics(timepts, y_r, x_true, y_ck, s, s_hat=None, windows=None):
     >>> round(m["e_ckmax"], 6), round(m["performance"], 6), round(m["rms_error"], 6)
     (0.1, 80.0, 0.1)
     """
-    t = _as_timepts(timepts)
+    t = as_timepts(timepts)
     n = t.shape[0]
-    y_r = _as_traj("y_r", y_r, n)
-    x_true = _as_traj("x_true", x_true, n)
-    y_ck = _as_traj("y_ck", y_ck, n)
-    s = _as_traj("s", s, n)
+    y_r = as_traj("y_r", y_r, n)
+    x_true = as_traj("x_true", x_true, n)
+    y_ck = as_traj("y_ck", y_ck, n)
+    s = as_traj("s", s, n)
     if s_hat is not None:
-        s_hat = _as_traj("s_hat", s_hat, n)
+        s_hat = as_traj("s_hat", s_hat, n)
     runs = {a.shape[0] for a in (y_r, x_true, y_ck, s, s_hat) if a is not None and a.ndim == 2}
     if len(runs) > 1:
         raise ValueError(
@@ -547,10 +551,10 @@ def fault_rejection(timepts, x_sftc, x_faultfree, s, t0=0.2, t1=None):
     >>> fault_rejection(t, -0.1 * s, np.zeros(5), s, t0=0.0)
     0.1
     """
-    t = _as_timepts(timepts)
+    t = as_timepts(timepts)
     n = t.shape[0]
-    x_sftc, x_ff = _pair("x_sftc", _as_traj("x_sftc", x_sftc, n), "x_faultfree", x_faultfree)
-    s = _as_traj("s", s, n)
+    x_sftc, x_ff = _pair("x_sftc", as_traj("x_sftc", x_sftc, n), "x_faultfree", x_faultfree)
+    s = as_traj("s", s, n)
     m = _window(t, t0, t1)
     s_peak = np.max(np.abs(s[..., m]), axis=-1)
     if np.any(s_peak == 0):
@@ -571,8 +575,8 @@ def tracking_rms(timepts, y_r, x, t0=0.0, t1=None):
     >>> tracking_rms(np.arange(4.0), np.ones(4), [1.0, 1.0, 0.0, 0.0], t0=2.0)
     1.0
     """
-    t = _as_timepts(timepts)
-    y_r, x = _pair("y_r", _as_traj("y_r", y_r, t.shape[0]), "x", x)
+    t = as_timepts(timepts)
+    y_r, x = _pair("y_r", as_traj("y_r", y_r, t.shape[0]), "x", x)
     m = _window(t, t0, t1)
     return rms_error(y_r[..., m], x[..., m])
 
@@ -586,8 +590,8 @@ def tracking_max(timepts, y_r, x, t0=0.0, t1=None):
     >>> tracking_max(np.arange(4.0), np.ones(4), [1.0, 3.0, 0.0, 0.5], t0=2.0)
     1.0
     """
-    t = _as_timepts(timepts)
-    y_r, x = _pair("y_r", _as_traj("y_r", y_r, t.shape[0]), "x", x)
+    t = as_timepts(timepts)
+    y_r, x = _pair("y_r", as_traj("y_r", y_r, t.shape[0]), "x", x)
     m = _window(t, t0, t1)
     return max_abs_error(y_r[..., m], x[..., m])
 
@@ -623,10 +627,10 @@ def detection_delay(timepts, alarm, onset):
     >>> detection_delay(t, np.zeros((2, 6), bool), onset=1.0).tolist()
     [nan, nan]
     """
-    t = _as_timepts(timepts)
+    t = as_timepts(timepts)
     a = _alarm(alarm, t.shape[0])
-    onset = _real("onset", onset)
-    valid = a & (t >= onset - _TIME_TOL)
+    onset = real("onset", onset)
+    valid = a & (t >= onset - TIME_TOL)
     first = np.argmax(valid, axis=-1)
     found = np.any(valid, axis=-1)
     delay = np.where(found, np.maximum(t[first] - onset, 0.0), np.nan)
@@ -668,9 +672,9 @@ def false_alarm_rate(timepts, alarm, intervals, grace=0.0):
     >>> false_alarm_rate(t, alarm, [(4.0, 7.0)])
     0.14285714285714285
     """
-    t = _as_timepts(timepts)
+    t = as_timepts(timepts)
     a = _alarm(alarm, t.shape[0])
-    grace = _real("grace", grace, nonneg=True)
+    grace = real("grace", grace, nonneg=True)
     w = _durations(t)
     excluded = np.zeros(t.shape, dtype=bool)
     for t_on, t_off in _intervals(intervals):
@@ -709,7 +713,7 @@ def missed_detection(timepts, alarm, intervals):
     >>> missed_detection(t, [0, 0, 0, 1, 0, 0, 0, 1, 0, 0], [(2.0, 4.0), (6.0, 8.0)])
     False
     """
-    t = _as_timepts(timepts)
+    t = as_timepts(timepts)
     a = _alarm(alarm, t.shape[0])
     missed = np.zeros(a.shape[:-1], dtype=bool)
     for t_on, t_off in _intervals(intervals):
@@ -717,3 +721,45 @@ def missed_detection(timepts, alarm, intervals):
         if np.any(m):
             missed |= ~np.any(a[..., m], axis=-1)
     return bool(missed) if missed.ndim == 0 else missed
+
+
+def isolation_metrics(timepts, isolated, s, faulty, onset):
+    """Isolation figures of one run: correct, time to isolate, accuracy.
+
+    ``isolated`` (T,) int are the bank's decisions (-1 for none); ``s`` the fault,
+    ``faulty`` the sensor it is on, ``onset`` its start (s). ``isolated_correctly``: the
+    hypothesis named most often while the fault is nonzero is ``faulty``.
+
+    Examples
+    --------
+    >>> t = np.arange(6) * 0.1
+    >>> m = isolation_metrics(t, np.array([-1, -1, 2, 2, 2, -1]),
+    ...                       np.array([0, 0, 1, 1, 1, 0.0]), 2, 0.2)
+    >>> m["isolated_correctly"], m["time_to_isolate"], m["isolation_accuracy"]
+    (True, 0.0, 1.0)
+    """
+    timepts = as_timepts(timepts)
+    T = timepts.shape[0]
+    isolated = np.asarray(isolated)
+    if isolated.shape != (T,) or not np.issubdtype(isolated.dtype, np.integer):
+        raise ValueError(f"isolated must be {T} ints (as timepts), -1 for none; found "
+                         f"shape {isolated.shape}, dtype {isolated.dtype}")
+    s = np.asarray(s, float)
+    if s.shape != (T,):
+        raise ValueError(f"s must have shape ({T},) (as timepts); found {s.shape}")
+    if isinstance(faulty, bool) or not isinstance(faulty, (int, np.integer)) or faulty < 0:
+        raise ValueError(f"faulty must be a sensor index, an int >= 0; found {faulty!r}")
+    onset = real("onset", onset)
+    on = (s != 0) & (timepts >= onset)
+    iso_on = isolated[on]
+    named = iso_on[iso_on >= 0]
+    majority = int(np.bincount(named, minlength=faulty + 1).argmax()) if named.size else -1
+    hit = np.flatnonzero((isolated == faulty) & (timepts >= onset))
+    out = {
+        "faulty_sensor": int(faulty),
+        "isolated_correctly": bool(majority == faulty),
+        "time_to_isolate": float(timepts[hit[0]] - onset) if hit.size else float("nan"),
+        "isolation_accuracy": float(np.mean(iso_on == faulty)) if iso_on.size else float("nan"),
+        "wrong_isolation": float(np.mean((isolated >= 0) & (isolated != faulty))),
+    }
+    return out

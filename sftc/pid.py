@@ -32,7 +32,7 @@ import numbers
 
 import numpy as np
 
-from ._validate import check_name
+from ._validate import check_name, real
 
 __all__ = ["PID", "pid_sequence", "PAPER_GAINS"]
 
@@ -45,18 +45,6 @@ _ISFINITE = np.isfinite
 _DERIVATIVE = ("error", "measurement")
 
 
-def _real(name, value, *, positive=False):
-    if type(value) is not float:  # the common case first (the simulator builds a PID per call)
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise TypeError(f"{name} must be a real number; found {type(value).__name__}")
-        value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite; found {value}")
-    if positive and value <= 0:
-        raise ValueError(f"{name} must be positive; found {value}")
-    return value
-
-
 def _limits(output_limits):
     if output_limits is None:
         return None
@@ -67,8 +55,8 @@ def _limits(output_limits):
             "output_limits must be None or a pair (low, high); "
             f"found {output_limits!r}"
         ) from None
-    lo = -math.inf if lo is None else _real("output_limits[0]", lo)
-    hi = math.inf if hi is None else _real("output_limits[1]", hi)
+    lo = -math.inf if lo is None else real("output_limits[0]", lo)
+    hi = math.inf if hi is None else real("output_limits[1]", hi)
     if not lo < hi:
         raise ValueError(f"output_limits must have low < high; found ({lo}, {hi})")
     return (lo, hi)
@@ -147,10 +135,10 @@ class PID:
         derivative="error",
         n_runs=None,
     ):
-        self.Kp = _real("Kp", Kp)
-        self.Ki = _real("Ki", Ki)
-        self.Kd = _real("Kd", Kd)
-        self.dt = _real("dt", dt, positive=True)
+        self.Kp = real("Kp", Kp)
+        self.Ki = real("Ki", Ki)
+        self.Kd = real("Kd", Kd)
+        self.dt = real("dt", dt, positive=True)
         self.output_limits = _limits(output_limits)
         if anti_windup not in _ANTI_WINDUP:
             raise ValueError(
@@ -166,7 +154,7 @@ class PID:
                         f"(default Ki/Kp undefined); found Kp={self.Kp}, Ki={self.Ki}"
                     )
                 Kaw = abs(self.Ki / self.Kp)
-            Kaw = _real("Kaw", Kaw, positive=True)
+            Kaw = real("Kaw", Kaw, positive=True)
             if not Kaw * self.dt < 2:
                 raise ValueError(
                     f"Kaw * dt must be in (0, 2) for back-calculation to converge; "

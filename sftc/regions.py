@@ -42,15 +42,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._validate import real
+
 __all__ = ["Region", "Disk", "HalfPlane", "Ellipse", "Intersection"]
-
-
-def _real(cls, name, val):
-    if isinstance(val, bool) or not isinstance(val, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{cls} {name} must be a real number; found {type(val).__name__}")
-    if not np.isfinite(val):
-        raise ValueError(f"{cls} {name} must be finite; found {val}")
-    return float(val)
 
 
 class Region:
@@ -245,7 +239,7 @@ class Disk(Region):
 
     def __post_init__(self):
         for name in ("center", "radius"):
-            object.__setattr__(self, name, _real("Disk", name, getattr(self, name)))
+            object.__setattr__(self, name, real(f"Disk {name}", getattr(self, name)))
         if self.radius <= 0:
             raise ValueError(f"Disk radius must be positive; found {self.radius}")
         reach = abs(self.center) + self.radius
@@ -385,7 +379,7 @@ class HalfPlane(Region):
     side: str = "left"
 
     def __post_init__(self):
-        object.__setattr__(self, "bound", _real("HalfPlane", "bound", self.bound))
+        object.__setattr__(self, "bound", real("HalfPlane bound", self.bound))
         if self.side not in ("left", "right"):
             raise ValueError("HalfPlane side must be 'left' (Re z < bound) or 'right' "
                              f"(Re z > bound); found {self.side!r}")
@@ -469,7 +463,7 @@ class Ellipse(Region):
 
     def __post_init__(self):
         for name in ("center", "a", "b"):
-            object.__setattr__(self, name, _real("Ellipse", name, getattr(self, name)))
+            object.__setattr__(self, name, real(f"Ellipse {name}", getattr(self, name)))
             if name != "center" and getattr(self, name) <= 0:
                 raise ValueError(f"Ellipse {name} must be positive; found {getattr(self, name)}")
         _check_meets_unit_disk(self)

@@ -412,7 +412,7 @@ class Calibration:
                 f"({ok} 2x); thresholds scaled by {self.factor:.3g}")
 
 
-def _stat_options(test, shift, window):
+def stat_options(test, shift, window):
     opts = {}
     if test == "cusum":
         opts["shift"] = positive_scalar("shift", shift)
@@ -670,7 +670,7 @@ def calibrate(bank, noise_cov, false_alarm, test="cusum", *, runs=20, length=20_
         raise TypeError(f"bank must be a UIOBank; found {type(bank).__name__}")
     false_alarm = check_false_alarm(false_alarm)
     test = check_choice("test", test, ("chi2", "cusum", "glr"))
-    opts = _stat_options(test, shift, window)
+    opts = stat_options(test, shift, window)
     runs, length = as_int("runs", runs), as_int("length", length)
     burn_in = as_int("burn_in", burn_in, minimum=0, allow_none=True)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

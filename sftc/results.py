@@ -483,7 +483,7 @@ def open_results(path, campaign, *, resume=False):
                 fh.flush()
                 os.fsync(fh.fileno())
     if not exists:
-        from . import __version__
+        from ._version import __version__
 
         header = {"format": FORMAT, "version": VERSION, "sftc": __version__,
                   "created": datetime.datetime.now(datetime.timezone.utc).isoformat(

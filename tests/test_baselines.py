@@ -372,7 +372,7 @@ def test_mmp_model_jacobian_options(mmp_model):
         MMPFilterModel(NoTangent(mmp_model.plant))
     # a plant that is not an MMPPlant cannot be copied with other sub-steps: its own
     # step (here mmp_model's stepper, one sub-step) or an error naming the way out
-    with pytest.raises(TypeError, match="substeps=1 needs an sftc.casestudy.MMPPlant.*"
+    with pytest.raises(TypeError, match="substeps=1 needs an sftc.plants.mmp.MMPPlant.*"
                                         "found NoTangent.*substeps=None"):
         MMPFilterModel(NoTangent(mmp_model.plant), jacobian="central")
     central = MMPFilterModel(NoTangent(mmp_model.plant), jacobian="central", substeps=None)

@@ -193,10 +193,10 @@ def test_campaign_with_filterpy_objects_gives_the_batched_metrics():
 def test_filter_substeps_of_campaigns():
     from sftc.campaign import Campaign, run_campaign
     from sftc.campaign._estimators import _FACTORIES
-    from sftc.campaign._evaluate import _configuration
-    from sftc.campaign_file import campaign_from_dict
+    from sftc.campaign._evaluate import configuration
+    from sftc.campaign import campaign_from_dict
 
-    cfg = _configuration("dual-sensor", 8)
+    cfg = configuration("dual-sensor", 8)
     # the default: a model with one sub-step per sample, not the simulated plant
     default = _FACTORIES["ukf-nl"](cfg, Campaign())
     assert default.model.plant.substeps == 1 and cfg.plant.substeps == 8
@@ -230,7 +230,7 @@ def test_plant_model_filter_survives_its_own_divergence():
 def test_kalman_option_of_campaigns_files_and_cli():
     from sftc.benchmark import campaign_from_args
     from sftc.campaign import Campaign
-    from sftc.campaign_file import CampaignFileError, campaign_from_dict
+    from sftc.campaign import CampaignFileError, campaign_from_dict
     from sftc.cli import build_parser
 
     assert Campaign().kalman == "batched" and "ekf-nl" in Campaign().estimators

@@ -99,7 +99,7 @@ def test_injector_acts_on_the_faulty_sensor_only():
 
 
 def _paper_plant():
-    cfg = cp._configuration("paper", None)
+    cfg = cp.configuration("paper", None)
     return cfg
 
 

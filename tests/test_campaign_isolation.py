@@ -14,7 +14,7 @@ from sftc.campaign import (Campaign, FaultSpec, bank_records, faulty_sensor,
                            isolation_run_metrics, isolation_table, run_campaign,
                            simulate_run, summarize)
 from sftc.faults import FaultSignal
-from sftc.triplex import FALSE_ALARM
+from sftc.casestudy.triplex import FALSE_ALARM
 
 # seeds whose faults land on each of the three sensors (faulty_sensor: 2, 1, 0)
 SEEDS = (0, 1, 11)
@@ -35,7 +35,7 @@ def bias_campaign():
 
 def test_faulty_sensor_rule_covers_every_sensor():
     assert [faulty_sensor(s) for s in SEEDS] == [2, 1, 0]
-    # the rule of sftc.triplex.run_triplex
+    # the rule of sftc.casestudy.triplex.run_triplex
     assert faulty_sensor(3) == int(np.random.default_rng(3).integers(3))
 
 

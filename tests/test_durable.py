@@ -15,7 +15,7 @@ pytest.importorskip("filterpy")
 
 from sftc import campaign as cp  # noqa: E402
 from sftc import results as rs  # noqa: E402
-from sftc.campaign_file import CampaignFileError, campaign_from_dict, load_campaign  # noqa
+from sftc.campaign import CampaignFileError, campaign_from_dict, load_campaign  # noqa
 from sftc.faults import bias  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

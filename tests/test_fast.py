@@ -7,7 +7,7 @@ import pytest
 import sftc
 from sftc import _kernels
 from sftc.pid import PAPER_GAINS
-from sftc.scenario import paper_scenario
+from sftc.casestudy.scenario import paper_scenario
 from sftc.simulate import LinearPlant, simulate_closed_loop
 
 FIELDS = ("position", "measured", "compensated", "feedback", "xhat", "shat", "residual",

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sftc import faults as F
-from sftc.scenario import Scenario, paper_fault, reference
+from sftc.casestudy.scenario import Scenario, paper_fault, reference
 
 T10 = np.arange(10.0)  # 0, 1, ..., 9 s
 

@@ -113,7 +113,8 @@ def test_bad_hypotheses_are_refused():
 
 
 def test_bad_bank_api_arguments_are_refused(bank):
-    from sftc.isolation import IsolationResult, UIOBank
+    from sftc.bank import UIOBank
+    from sftc.isolation import IsolationResult
 
     y, u = noisy_record(np.random.default_rng(0), 50)
     # a string covariance was numpy's conversion error; True was taken as 1

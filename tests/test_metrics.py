@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sftc import metrics as M
-from sftc.scenario import PAPER_WINDOWS, Scenario, paper_fault
+from sftc.casestudy.scenario import PAPER_WINDOWS, Scenario, paper_fault
 
 
 def test_e_ck_eq59():

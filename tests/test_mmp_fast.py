@@ -10,7 +10,7 @@ from sftc.pid import PAPER_GAINS
 from sftc.plants import mmp
 from sftc.plants.mmp import _kernels as _mmp_kernels
 from sftc.plants.mmp import MMPDiscrete, MMPParameters, mmp_step
-from sftc.scenario import paper_scenario
+from sftc.casestudy.scenario import paper_scenario
 
 P = MMPParameters()
 # agreement required after a sample and after 15 s: position [m], velocity [m/s], pressures [Pa]

@@ -1,11 +1,11 @@
-"""Tests for sftc.scenario: eqs (57), (58), the disturbance and the grid."""
+"""Tests for sftc.casestudy.scenario: eqs (57), (58), the disturbance and the grid."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from sftc.scenario import (
+from sftc.casestudy.scenario import (
     GAP_POLICIES,
     PAPER_FAULT_BREAKPOINTS,
     PAPER_WINDOWS,

@@ -273,7 +273,7 @@ def test_reproduce_writes_the_theorem2_section(tmp_path, monkeypatch):
     # here its plumbing into the report and the JSON, with the case study stubbed
     import json
 
-    from sftc import casestudy, casestudy_theorem2, reproduce
+    from sftc.casestudy import configurations, reproduce, theorem2 as casestudy_theorem2
     from sftc.cli import build_parser
 
     canned = {"lipschitz": {"x": {"value": 8e-4, "x": [2.3, 89.0, 80.0], "u": [-6.0]},
@@ -295,7 +295,7 @@ def test_reproduce_writes_the_theorem2_section(tmp_path, monkeypatch):
     fake = {"dual-sensor": {"config": {"notes": [], "certified": True, "certificate": {}},
                             "cases": [], "signals": "SIGNALS"}}
     monkeypatch.setattr(casestudy_theorem2, "theorem2_analysis", analysis)
-    monkeypatch.setattr(casestudy, "run_case_study", lambda *a, **k: fake)
+    monkeypatch.setattr(configurations, "run_case_study", lambda *a, **k: fake)
     monkeypatch.setattr(reproduce, "tables", lambda results: "")
     js = tmp_path / "r.json"
     args = build_parser().parse_args(["reproduce", "--quick", "--configs", "dual-sensor",

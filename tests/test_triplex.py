@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from sftc.triplex import FALSE_ALARM, build_triplex, isolation_metrics
+from sftc.casestudy.triplex import FALSE_ALARM, build_triplex
+from sftc.metrics import isolation_metrics
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,7 @@ def test_the_bank_isolates_the_unknown_faulty_sensor_and_compensates_it(triplex)
 
 
 def test_the_report_states_isolation_and_isolability(triplex):
-    from sftc.reproduce import tables, to_json
+    from sftc.casestudy.reproduce import tables, to_json
 
     text = tables({"triplex": triplex})
     assert "isolated correctly True" in text and "goals met: True" in text
@@ -63,7 +64,7 @@ def test_isolation_metrics():
 
 
 def test_bad_arguments_are_refused_before_the_design():
-    from sftc.triplex import triplex_model
+    from sftc.casestudy.triplex import triplex_model
 
     with pytest.raises(ValueError, match="substeps must be None .* or an int >= 1; found 0"):
         build_triplex(substeps=0)

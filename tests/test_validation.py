@@ -7,7 +7,7 @@ import os
 import pytest
 
 from sftc import campaign as cp
-from sftc.campaign_file import CampaignFileError, campaign_from_dict, load_campaign
+from sftc.campaign import CampaignFileError, campaign_from_dict, load_campaign
 from sftc.cli import main
 
 BASE = dict(configs=("paper",), estimators=("uio",), faults=("bias",), seeds=2,

@@ -8,8 +8,9 @@ loop (residual, threshold, compensation (56)) as the UIO. filterpy is the ``ekf`
 """
 
 from . import batched
-from .kalman import (DEFAULT_FAULT_RATE, DEFAULT_RESOLUTION, ENGINES, BatchKalmanState,
-                     FaultEKF, FaultUKF, KalmanTuning, kalman_tuning)
+from .batched import BatchKalmanState
+from .kalman import ENGINES, FaultEKF, FaultUKF
+from .tuning import DEFAULT_FAULT_RATE, DEFAULT_RESOLUTION, KalmanTuning, kalman_tuning
 from .physical import MMPFilterModel
 
 __all__ = ["FaultEKF", "FaultUKF", "KalmanTuning", "kalman_tuning", "DEFAULT_FAULT_RATE",

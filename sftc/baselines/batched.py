@@ -53,7 +53,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["ekf_update", "ekf_predict", "merwe_weights", "sigma_points",
+__all__ = ["BatchKalmanState", "live_rows", "row_index", "ekf_update", "ekf_predict", "merwe_weights", "sigma_points",
            "unscented_transform", "ukf_predict", "ukf_update"]
 
 
@@ -348,3 +348,58 @@ def ukf_update(x, P, sigmas_f, sigmas_h, Wm, Wc, R, z):
     x = x + np.einsum("nij,nj->ni", K, y)
     P = P - K @ (S @ _T(K))
     return x, P
+
+
+class BatchKalmanState:
+    """State of N filters in lock-step (``engine="batched"``).
+
+    Attributes
+    ----------
+    x : ndarray, shape (N, n+q)
+        Prior before :meth:`~FaultEKF.batch_correct`, posterior after it.
+    P : ndarray, shape (N, n+q, n+q)
+        Their covariances.
+    sigmas : ndarray, shape (N, 2(n+q)+1, n+q) or None
+        UKF: the sigma points of the prior (filterpy's ``sigmas_f``).
+    live : ndarray of bool, shape (N,)
+        False for a run frozen after a non-finite measurement.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> st = BatchKalmanState(np.zeros((3, 2)), np.ones((3, 2, 2)))
+    >>> st.live.tolist()
+    [True, True, True]
+    """
+
+    __slots__ = ("x", "P", "sigmas", "live")
+
+    def __init__(self, x, P, sigmas=None):
+        self.x, self.P, self.sigmas = x, P, sigmas
+        self.live = np.ones(x.shape[0], bool)
+
+    def __len__(self):
+        """The number of runs N."""
+        return self.x.shape[0]
+
+
+_EVERY = {}  # N -> arange(N), read-only: the rows of a batch whose runs are all live
+
+
+def row_index(rows, N):
+    """The rows of :func:`live_rows` as an index array (for the compiled kernels)."""
+    if not isinstance(rows, slice):
+        return rows
+    idx = _EVERY.get(N)
+    if idx is None:
+        idx = _EVERY[N] = np.arange(N)
+        idx.setflags(write=False)
+    return idx
+
+
+def live_rows(live):
+    """Index of the live runs: a full slice, an index array, or None (none live)."""
+    if live.all():
+        return slice(None)
+    idx = np.flatnonzero(live)
+    return idx if idx.size else None

@@ -29,14 +29,11 @@ eight in campaigns, :class:`sftc.baselines.physical.MMPFilterModel`: four states
 mm, mm/s, MPa, MPa) and, for the EKF, its Jacobian: the tangent of the stepper's
 sub-steps (or central differences, ``MMPFilterModel(jacobian="central")``).
 
-Tuning rule (one rule for every filter, :func:`kalman_tuning`): R from the measurement
-noise and the sensor resolution, ``R = (sigma_v^2 + delta^2 / 12) I``; Q from the
-disturbance and a model-error allowance, ``Q_x = d_rms^2 D_d D_d^T + mu r C^+ C^+T +
-eps I`` and ``Q_s = (rho dt)^2 I`` for the fault's random walk; ``P0 = Q`` (twice the
-fault block). On the physical plant ``D_d`` is the stepper's sensitivity to the
-disturbance at the reference state, ``C`` the position sensors, and ``mu = 1`` as on the
-linear models: the allowance stays, since the filter's model still misses the
-disturbance's mean and the plant's state is known only through noisy sensors.
+Tuning rule: one for every filter, :func:`sftc.baselines.tuning.kalman_tuning`. On the
+physical plant ``D_d`` is the stepper's sensitivity to the disturbance at the reference
+state, ``C`` the position sensors, and ``mu = 1`` as on the linear models: the allowance
+stays, since the filter's model still misses the disturbance's mean and the plant's
+state is known only through noisy sensors.
 
 Engines (``engine=``). ``"batched"`` (default): the batch interface runs filterpy's
 equations for all the runs of a batch at once (:mod:`sftc.baselines.batched`, numba
@@ -50,7 +47,6 @@ built, and its absence raises :class:`sftc.exceptions.BackendUnavailableError`.
 
 import math
 import numbers
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,7 +54,10 @@ from .._validate import (as_matrix, as_vector, check_covariance, check_name,
                          positive_scalar)
 from ..exceptions import require
 from . import _batched_kernels, batched
+from .batched import BatchKalmanState
 from .physical import FILTER_SUBSTEPS
+from .tuning import (DEFAULT_FAULT_RATE, DEFAULT_RESOLUTION, KalmanTuning,  # noqa: F401
+                     kalman_tuning, model_matrices)
 
 __all__ = [
     "KalmanTuning",
@@ -68,145 +67,6 @@ __all__ = [
     "DEFAULT_FAULT_RATE",
     "DEFAULT_RESOLUTION",
 ]
-
-#: Expected rate of change of a sensor fault (measurement units per second) used by the
-#: tuning rule when none is given: the library's typical fault size (0.75, the plateau of
-#: the paper's fault (58) and the default of :func:`sftc.faults.make_fault`) reached in
-#: 0.1 s, i.e. 7.5 units/s.
-DEFAULT_FAULT_RATE = 7.5
-
-#: Sensor resolution (measurement units) giving the floor of R: quantisation noise of
-#: variance ``resolution**2 / 12`` (1 um for a position sensor in mm).
-DEFAULT_RESOLUTION = 1e-3
-
-
-@dataclass(frozen=True, eq=False)
-class KalmanTuning:
-    """Covariances of the augmented filter and their rule.
-
-    Attributes
-    ----------
-    Q : ndarray, shape (n+q, n+q)
-        Process-noise covariance of ``[x; s]``.
-    R : ndarray, shape (p, p)
-        Measurement-noise covariance.
-    P0 : ndarray, shape (n+q, n+q)
-        Covariance of the initial estimate.
-    rule : dict
-        The inputs of the rule (noise std, disturbance RMS, fault rate, resolution, dt).
-
-    Examples
-    --------
-    Made by :func:`kalman_tuning`, or directly:
-
-    >>> import numpy as np
-    >>> tun = KalmanTuning(Q=np.eye(2), R=np.eye(1), P0=np.eye(2), rule={})
-    >>> tun.Q.shape, tun.R.shape, tun.P0.shape
-    ((2, 2), (1, 1), (2, 2))
-    """
-
-    Q: np.ndarray
-    R: np.ndarray
-    P0: np.ndarray
-    rule: dict
-
-
-def kalman_tuning(sys, Fs, Dd=None, *, noise_std=0.0, disturbance_rms=0.0,
-                  fault_rate=DEFAULT_FAULT_RATE, resolution=DEFAULT_RESOLUTION,
-                  model_error=1.0, fault_dynamics=None):
-    """Tune Q, R and P0 by the uniform rule of the baselines.
-
-    Parameters
-    ----------
-    sys : control.StateSpace
-        Discrete-time model of the plant (n states, p outputs), ``dt`` set.
-    Fs : array_like, shape (p, q)
-        Sensor-fault matrix.
-    Dd : array_like, shape (n, nd), optional
-        Disturbance matrix of the model (no disturbance when omitted).
-    noise_std : float
-        Standard deviation of the measurement noise (the scenario's), >= 0.
-    disturbance_rms : float
-        RMS value ``sqrt(E[d^2])`` of each disturbance channel, >= 0. For the paper's
-        ``d = a U[0, 1)`` it is ``a / sqrt(3)``.
-    fault_rate : float
-        Expected rate of change of the fault, units of y per second, > 0.
-    resolution : float
-        Sensor resolution, > 0; sets the floor of R.
-    model_error : float
-        Weight ``mu`` of the model-error term (>= 0; 0 trusts the model exactly).
-    fault_dynamics : array_like, shape (q, q), optional
-        ``A_s`` of the fault model; identity (random walk) by default.
-
-    Returns
-    -------
-    KalmanTuning
-
-    Notes
-    -----
-    With sample time ``dt``, the rule is
-
-    .. math::
-
-        R &= r I_p, \\quad r = \\sigma_v^2 + \\delta^2 / 12, \\\\
-        Q &= \\mathrm{diag}\\big(d_{rms}^2 D_d D_d^T + \\mu\\, r\\, C^+ C^{+T}
-             + \\epsilon_x I_n,\\; (\\rho\\, dt)^2 I_q\\big), \\\\
-        P_0 &= Q + \\mathrm{diag}(0_n, (\\rho\\, dt)^2 I_q)
-
-    with :math:`\\sigma_v` the measurement-noise std, :math:`\\delta` the sensor
-    resolution (quantisation noise), :math:`d_{rms}` the disturbance RMS (a nonzero mean
-    is treated as noise, hence the second moment), :math:`\\rho` the fault's expected rate
-    of change (the random walk moves by about :math:`\\rho\\, dt` per sample),
-    :math:`C^+` the pseudo-inverse of C and :math:`\\mu` = ``model_error``: the model is
-    allowed, per sample, an unmodelled move of the measured states as large as the
-    sensor noise (:math:`\\mu = 1`; without it a Kalman filter on a linearised model
-    trusts the model more than the healthy sensors and puts the model error into the
-    fault estimate), and :math:`\\epsilon_x = 10^{-6}\\, \\delta^2/12` a floor that keeps
-    Q and P positive definite (needed by the UKF's Cholesky factor). The initial
-    covariance is one step of process noise (two for the fault): the simulations start
-    the estimators at the true state with zero fault (``observer_initial="exact"``), as
-    they start the UIO. Nothing depends on the fault that will actually happen; one rule
-    serves every configuration and scenario.
-
-    Examples
-    --------
-    >>> import control as ct
-    >>> sys = ct.ss([[1.0]], [[1.0]], [[1.0], [1.0]], 0, dt=1e-3)
-    >>> tun = kalman_tuning(sys, [[1.0], [0.0]], noise_std=0.01, fault_rate=2.0)
-    >>> round(float(tun.R[0, 0]), 10), round(float(tun.Q[1, 1]), 12)
-    (0.0001000833, 4e-06)
-    >>> round(float(tun.Q[0, 0]), 10)       # model error: r C+ C+^T = r / 2
-    5.00417e-05
-    """
-    A, B, C, dt = _model(sys)
-    n, p = A.shape[0], C.shape[0]
-    Fs = as_matrix("Fs", Fs, (p, None))
-    q = Fs.shape[1]
-    if q > p:
-        raise ValueError(f"Fs must have at most p = {p} columns (faults); found {q}")
-    Dd = np.zeros((n, 0)) if Dd is None else as_matrix("Dd", Dd, (n, None), allow_empty=True)
-    sv = positive_scalar("noise_std", noise_std, allow_zero=True)
-    drms = positive_scalar("disturbance_rms", disturbance_rms, allow_zero=True)
-    rho = positive_scalar("fault_rate", fault_rate)
-    res = positive_scalar("resolution", resolution)
-    mu = positive_scalar("model_error", model_error, allow_zero=True)
-    if fault_dynamics is not None:
-        as_matrix("fault_dynamics", fault_dynamics, (q, q))
-    r_var = sv ** 2 + res ** 2 / 12.0
-    qs = (rho * dt) ** 2
-    Cp = np.linalg.pinv(C)
-    Qx = (drms ** 2 * (Dd @ Dd.T) + mu * r_var * (Cp @ Cp.T)
-          + 1e-6 * (res ** 2 / 12.0) * np.eye(n))
-    Qx = 0.5 * (Qx + Qx.T)
-    Q = np.zeros((n + q, n + q))
-    Q[:n, :n] = Qx
-    Q[n:, n:] = qs * np.eye(q)
-    P0 = Q.copy()
-    P0[n:, n:] += qs * np.eye(q)
-    rule = {"noise_std": sv, "disturbance_rms": drms, "fault_rate": rho,
-            "resolution": res, "model_error": mu, "dt": dt}
-    return KalmanTuning(Q=Q, R=r_var * np.eye(p), P0=P0, rule=rule)
-
 
 def _covariance(name, value, size, definite):
     """A given covariance, size x size, checked symmetric and positive (semi)definite,
@@ -225,80 +85,8 @@ def _as_step_vector(name, value):
                         f"{type(value).__name__}") from None
 
 
-def _model(sys):
-    """(A, B, C, dt) of a discrete StateSpace with D = 0 (internal)."""
-    for attr in ("A", "B", "C", "D", "dt"):
-        if not hasattr(sys, attr):
-            raise TypeError(f"sys must be a control.StateSpace; found {type(sys).__name__}")
-    dt = sys.dt
-    if dt is None or dt is True or dt == 0:
-        raise ValueError(f"sys must be discrete time with a numeric dt; found dt={dt!r}")
-    if np.any(np.asarray(sys.D) != 0):
-        raise ValueError("sys must have D = 0 (the estimate at time k is formed before "
-                         "u_k is known); found a nonzero D")
-    A = as_matrix("sys.A", sys.A)
-    B = as_matrix("sys.B", sys.B, (A.shape[0], None), allow_empty=True)
-    C = as_matrix("sys.C", sys.C, (None, A.shape[0]))
-    return A, B, C, float(dt)
-
-
 #: the implementations of the batch interface: sftc's batched equations, filterpy's objects
 ENGINES = ("batched", "filterpy")
-
-
-class BatchKalmanState:
-    """State of N filters in lock-step (``engine="batched"``).
-
-    Attributes
-    ----------
-    x : ndarray, shape (N, n+q)
-        Prior before :meth:`~FaultEKF.batch_correct`, posterior after it.
-    P : ndarray, shape (N, n+q, n+q)
-        Their covariances.
-    sigmas : ndarray, shape (N, 2(n+q)+1, n+q) or None
-        UKF: the sigma points of the prior (filterpy's ``sigmas_f``).
-    live : ndarray of bool, shape (N,)
-        False for a run frozen after a non-finite measurement.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> st = BatchKalmanState(np.zeros((3, 2)), np.ones((3, 2, 2)))
-    >>> st.live.tolist()
-    [True, True, True]
-    """
-
-    __slots__ = ("x", "P", "sigmas", "live")
-
-    def __init__(self, x, P, sigmas=None):
-        self.x, self.P, self.sigmas = x, P, sigmas
-        self.live = np.ones(x.shape[0], bool)
-
-    def __len__(self):
-        """The number of runs N."""
-        return self.x.shape[0]
-
-
-_EVERY = {}  # N -> arange(N), read-only: the rows of a batch whose runs are all live
-
-
-def _index(rows, N):
-    """The rows of :func:`_rows` as an index array (for the compiled kernels)."""
-    if not isinstance(rows, slice):
-        return rows
-    idx = _EVERY.get(N)
-    if idx is None:
-        idx = _EVERY[N] = np.arange(N)
-        idx.setflags(write=False)
-    return idx
-
-
-def _rows(live):
-    """Index of the live runs: a full slice, an index array, or None (none live)."""
-    if live.all():
-        return slice(None)
-    idx = np.flatnonzero(live)
-    return idx if idx.size else None
 
 
 def _numeric_jacobian(f, x, u, h=1e-6):
@@ -323,7 +111,7 @@ class _AugmentedKalman:
                  fault_rate=DEFAULT_FAULT_RATE, resolution=DEFAULT_RESOLUTION,
                  model_error=1.0, fault_dynamics=None, nonlinearity=None, jacobian=None,
                  model=None, Q=None, R=None, P0=None, engine="batched", name=None):
-        A, B, C, dt = _model(sys)
+        A, B, C, dt = model_matrices(sys)
         n, p = A.shape[0], C.shape[0]
         self._Fs = as_matrix("Fs", Fs, (p, None))
         q = self._Fs.shape[1]
@@ -421,7 +209,7 @@ class _AugmentedKalman:
 
         Parameters
         ----------
-        plant : sftc.casestudy.MMPPlant or sftc.simulate.LinearPlant
+        plant : sftc.plants.mmp.MMPPlant or sftc.simulate.LinearPlant
             The physical MMP (the filter's transition is then its stepper over one
             sample, :class:`sftc.baselines.physical.MMPFilterModel`), or a linear plant
             (the filter is then the linear one on ``A``, ``B``, ``C``, ``Dd`` of it).
@@ -448,7 +236,7 @@ class _AugmentedKalman:
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> ekf = FaultEKF.from_plant(MMPPlant(nsensors=2, model="reduced"), [[1.0], [0.0]],
         ...                           noise_std=0.002)
         >>> ekf.nstates, ekf.model is not None
@@ -656,7 +444,7 @@ class _AugmentedKalman:
                 return out
             st.live &= np.all(np.isfinite(y), axis=1)
             out = np.full((st.x.shape[0], self.nstates), np.nan)
-            rows = _rows(st.live)
+            rows = batched.live_rows(st.live)
             if rows is not None:
                 self._batch_update(st, rows, np.ascontiguousarray(y[rows]), out)
             return out
@@ -677,7 +465,7 @@ class _AugmentedKalman:
                              f"inputs); found {u.shape}")
         if isinstance(filters, BatchKalmanState):
             st = filters
-            rows = _rows(st.live)
+            rows = batched.live_rows(st.live)
             if rows is not None:
                 self._batch_predict(st, rows, u[rows])
             return st
@@ -840,7 +628,7 @@ class FaultEKF(_AugmentedKalman):
     def _batch_update(self, st, rows, y, out):
         kernel = _batched_kernels.get("ekf_update")
         if kernel is not None:  # compiled: in place, run by run
-            kernel(st.x, st.P, self.Cbar, self.R, y, _index(rows, st.x.shape[0]), out)
+            kernel(st.x, st.P, self.Cbar, self.R, y, batched.row_index(rows, st.x.shape[0]), out)
             return
         st.x[rows], st.P[rows] = batched.ekf_update(st.x[rows], st.P[rows], self.Cbar,
                                                     self.R, y)
@@ -852,7 +640,7 @@ class FaultEKF(_AugmentedKalman):
         if kernel is not None:
             kernel(st.x, st.P, np.ascontiguousarray(xp),
                    np.ascontiguousarray(J if J.ndim == 3 else J[None]), self.Q,
-                   _index(rows, st.x.shape[0]))
+                   batched.row_index(rows, st.x.shape[0]))
             return
         st.x[rows], st.P[rows] = batched.ekf_predict(xp, st.P[rows], J, self.Q)
 
@@ -963,7 +751,7 @@ class FaultUKF(_AugmentedKalman):
         kernel = _batched_kernels.get("ukf_update")
         if kernel is not None:  # compiled: in place, run by run
             kernel(st.x, st.P, st.sigmas, self.Cbar, self._Wm, self._Wc, self.R, y,
-                   _index(rows, st.x.shape[0]), out)
+                   batched.row_index(rows, st.x.shape[0]), out)
             return
         sig = st.sigmas[rows]
         x, P = batched.ukf_update(st.x[rows], st.P[rows], sig, sig @ self.Cbar.T,
@@ -974,7 +762,7 @@ class FaultUKF(_AugmentedKalman):
     def _batch_predict(self, st, rows, u):
         sigmas = _batched_kernels.get("ukf_sigmas")
         if sigmas is not None:  # compiled: the points, then the prior in place
-            idx = _index(rows, st.x.shape[0])
+            idx = batched.row_index(rows, st.x.shape[0])
             nb = st.x.shape[1]
             lambda_ = self.alpha ** 2 * (nb + self.kappa) - nb  # as batched.sigma_points
             c = lambda_ + nb

@@ -33,7 +33,7 @@ here of the physical model (1)-(11) of :mod:`sftc.plants.mmp`:
   (14.8 -> 5.2 us per run and step for ``ekf-nl``, 41.6 -> 13.5 us for ``ukf-nl``);
 - **Jacobian** :meth:`~MMPFilterModel.jacobian`: by default (``jacobian="tangent"``)
   the tangent of the stepper's map, carried through the SDIRK2 sub-steps it takes
-  (:meth:`sftc.casestudy.MMPPlant.step_and_jacobian`): per stage
+  (:meth:`sftc.plants.mmp.MMPPlant.step_and_jacobian`): per stage
   ``dY = (I - g h J_f(Y))^-1 dc`` with ``J_f`` the Jacobian of the right-hand side at
   the converged stage by central differences of relative step 1e-6 (the stepper's
   Newton matrix, forward differences of step sqrt(eps), would put 1e-7 of rounding
@@ -59,7 +59,7 @@ measurement noise; the UIO's and the linear baselines' model is a 3-state linear
 
 Examples
 --------
->>> from sftc.casestudy import MMPPlant
+>>> from sftc.plants.mmp import MMPPlant
 >>> model = MMPFilterModel(MMPPlant(nsensors=2, model="reduced"))
 >>> model.nstates, model.C.tolist()
 (4, [[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
@@ -103,7 +103,7 @@ class MMPFilterModel:
 
     Parameters
     ----------
-    plant : sftc.casestudy.MMPPlant
+    plant : sftc.plants.mmp.MMPPlant
         The simulated plant: its ``step(x, u, d)`` (physical states, the loop's input
         and disturbance), ``noutputs`` position sensors in mm, ``x_op``, ``y_op`` and
         ``u_op``.
@@ -116,7 +116,7 @@ class MMPFilterModel:
     substeps : int or None
         Sub-steps of the model's stepper per sample (default :data:`FILTER_SUBSTEPS`,
         one): the model steps a copy of ``plant`` (an
-        :class:`sftc.casestudy.MMPPlant`) with these sub-steps. A run whose step does
+        :class:`sftc.plants.mmp.MMPPlant`) with these sub-steps. A run whose step does
         not converge there (the stepper's own halvings included; it happens where a
         diverging filter's estimate has left the physical range, e.g. 2000 MPa) is
         stepped again, alone, with 2, 4, ... :data:`MAX_REFINE` times the sub-steps;
@@ -140,7 +140,7 @@ class MMPFilterModel:
 
     Examples
     --------
-    >>> from sftc.casestudy import MMPPlant
+    >>> from sftc.plants.mmp import MMPPlant
     >>> model = MMPFilterModel(MMPPlant())
     >>> model.model_state(model.x_ref[None]).tolist()
     [[0.0, 0.0, 0.0, 0.0]]
@@ -155,7 +155,7 @@ class MMPFilterModel:
     def __init__(self, plant, fd_step=FD_STEP, jacobian="tangent", substeps=FILTER_SUBSTEPS):
         for attr in ("step", "noutputs", "x_op", "y_op", "u_op"):
             if not hasattr(plant, attr):
-                raise TypeError("plant must be a physical MMP plant (sftc.casestudy.MMPPlant) "
+                raise TypeError("plant must be a physical MMP plant (sftc.plants.mmp.MMPPlant) "
                                 f"with step, noutputs, x_op, y_op, u_op; found "
                                 f"{type(plant).__name__} without {attr!r}")
         if isinstance(fd_step, bool) or not isinstance(fd_step, numbers.Real) \
@@ -200,7 +200,7 @@ class MMPFilterModel:
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> MMPFilterModel(MMPPlant(nsensors=2)).noutputs
         2
         """
@@ -211,7 +211,7 @@ class MMPFilterModel:
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> model = MMPFilterModel(MMPPlant())
         >>> x = model.x_ref + np.array([1e-3, 0.0, 1e5, 0.0])
         >>> model.model_state(x[None]).round(6).tolist()
@@ -224,7 +224,7 @@ class MMPFilterModel:
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> model = MMPFilterModel(MMPPlant())
         >>> bool(np.allclose(model.physical_state(np.zeros((1, 4)))[0], model.x_ref))
         True
@@ -254,7 +254,7 @@ class MMPFilterModel:
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> model = MMPFilterModel(MMPPlant())
         >>> z = model.transition(np.zeros((2, 4)), np.array([[0.0], [1.0]]))
         >>> bool(z[1, 1] > 0.0)                  # positive input: the piston speeds up
@@ -303,13 +303,13 @@ class MMPFilterModel:
 
         ``jacobian="tangent"``: the tangent of the stepper's sub-steps in filter
         coordinates, ``S J_x S^-1`` with ``J_x`` of
-        :meth:`sftc.casestudy.MMPPlant.step_and_jacobian`; ``"central"``:
+        :meth:`sftc.plants.mmp.MMPPlant.step_and_jacobian`; ``"central"``:
         ``J[:, i, j] = (f(z + h e_j) - f(z - h e_j))_i / (2 h)``, ``h = fd_step``, the
         8 M perturbed states through the stepper in one call.
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> model = MMPFilterModel(MMPPlant())
         >>> J = model.jacobian(np.zeros((3, 4)), np.zeros((3, 1)))
         >>> J.shape, round(float(J[0, 0, 0]), 3)
@@ -322,7 +322,7 @@ class MMPFilterModel:
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> model = MMPFilterModel(MMPPlant())
         >>> z1, J = model.transition_and_jacobian(np.zeros((1, 4)), np.zeros((1, 1)))
         >>> z1.shape, J.shape
@@ -350,7 +350,7 @@ class MMPFilterModel:
 
         Examples
         --------
-        >>> from sftc.casestudy import MMPPlant
+        >>> from sftc.plants.mmp import MMPPlant
         >>> A, B = MMPFilterModel(MMPPlant()).linearization()
         >>> A.shape, B.shape, bool(B[1, 0] > 0)
         ((4, 4), (4, 1), True)
@@ -365,11 +365,12 @@ def _with_substeps(plant, substeps):
     """``plant``, or a copy of the MMP plant stepping with ``substeps`` (internal)."""
     if substeps is None:
         return plant
-    from ..casestudy import MMPPlant, _check_substeps
+    from .._validate import check_substeps
+    from ..plants.mmp import MMPPlant
 
-    substeps = _check_substeps(substeps)
+    substeps = check_substeps(substeps)
     if not isinstance(plant, MMPPlant):
-        raise TypeError(f"substeps={substeps} needs an sftc.casestudy.MMPPlant, whose copy "
+        raise TypeError(f"substeps={substeps} needs an sftc.plants.mmp.MMPPlant, whose copy "
                         f"the model steps; found {type(plant).__name__} (pass substeps=None "
                         "to use its own step)")
     model = copy.copy(plant)

@@ -38,7 +38,7 @@ Isolating configurations (``triplex``)
     fault lands on sensor :func:`faulty_sensor` ``(seed)`` (the rule of ``sftc
     reproduce triplex``), the PID feeds that sensor back, and a task simulates one
     batch per faulty sensor. The bank's chi2 test (bank false-alarm probability
-    :data:`sftc.triplex.FALSE_ALARM` per sample) decides; its fault estimate is zero
+    :data:`sftc.casestudy.triplex.FALSE_ALARM` per sample) decides; its fault estimate is zero
     while no hypothesis is isolated, so the threshold of (56) is 0 there. Metrics:
     :func:`isolation_run_metrics` (:data:`ISOLATION_FIELDS`: ``isolation_accuracy``,
     ``time_to_isolate``, ``false_alarm_target`` next to the measured
@@ -70,7 +70,7 @@ Durable campaigns
     JSON Lines file (:mod:`sftc.results`), fsync'ed; ``resume=True`` skips the tasks
     whose runs are all in the file and re-runs the others whole, so that a campaign
     killed and resumed gives the results of an uninterrupted one, but
-    :data:`TIMING_FIELDS`. Campaign files (TOML): :mod:`sftc.campaign_file`.
+    :data:`TIMING_FIELDS`. Campaign files (TOML): :func:`load_campaign`.
 
 Non-additive faults (stuck-at, gain) depend on the true measurement, which exists only
 inside the simulation loop. They are applied exactly, per step, by
@@ -100,11 +100,12 @@ Layout
 
 from ..results import run_key
 from . import _estimators, _spec
-from ._estimators import _FACTORIES, register_estimator  # noqa: F401  (_FACTORIES: internal)
-from ._evaluate import (_configuration, _draw_fault, estimator_cost,  # noqa: F401
+from ._estimators import _FACTORIES, make_estimator, register_estimator  # noqa: F401
+from ._evaluate import (configuration, _draw_fault, estimator_cost,  # noqa: F401
                         bank_records, faulty_sensor, isolation_run_metrics, run_metrics,
                         simulate_run)
 from ._execute import run_campaign
+from ._file import CampaignFileError, campaign_from_dict, load_campaign
 from ._injector import SensorFaultInjector
 from ._guard import RunTimeout, _GuardedPlant  # noqa: F401  (_GuardedPlant: internal)
 from ._report import (CampaignResults, isolation_table, markdown_table, read_csv,
@@ -137,6 +138,11 @@ __all__ = [
     "to_dataframe",
     "estimator_cost",
     "register_estimator",
+    "load_campaign",
+    "campaign_from_dict",
+    "CampaignFileError",
+    "make_estimator",
+    "configuration",
     "RunTimeout",
     "CampaignResults",
     "MAX_STEPS",

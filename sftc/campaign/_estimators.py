@@ -16,7 +16,7 @@ How to add an estimator
       choice of back-end) reads it from the campaign: add the field to
       :class:`~sftc.campaign.Campaign` (checked in its ``__post_init__``, part of
       :meth:`~sftc.campaign.Campaign.params` and so of every run's ``campaign_key``),
-      the key to :mod:`sftc.campaign_file` and the option to :mod:`sftc.benchmark`.
+      the key to :func:`sftc.campaign.load_campaign` and the option to :mod:`sftc.benchmark`.
       Several names may share one parameterised factory (``_kalman(cls_name)`` below).
     - From user code: :func:`register_estimator` (per process; with a process or Dask
       executor the workers must register it too, e.g. at import of the module that
@@ -82,9 +82,9 @@ def _none(cfg, campaign):
 
 def _uio_bank(cfg, campaign):
     """The configuration's :class:`sftc.UIOBank` (``triplex``), its test as configured
-    there (chi2 at the bank false-alarm rate :data:`sftc.triplex.FALSE_ALARM` on the
+    there (chi2 at the bank false-alarm rate :data:`sftc.casestudy.triplex.FALSE_ALARM` on the
     sensors' noise model)."""
-    from ..isolation import UIOBank
+    from ..bank import UIOBank
 
     if not isinstance(cfg.observer, UIOBank):
         raise ValueError(f"estimator 'uio-bank' needs a configuration whose observer is a "
@@ -101,6 +101,23 @@ _FACTORIES = {"uio": _uio, "ekf": _kalman("FaultEKF"), "ukf": _kalman("FaultUKF"
 #: estimators campaigns run on them (the others estimate one known fault channel)
 ISOLATING_CONFIGS = ("triplex",)
 ISOLATING_ESTIMATORS = ("uio-bank", "none")
+
+
+def make_estimator(name, configuration, campaign):
+    """The estimator registered as ``name`` for one configuration of a campaign.
+
+    ``None`` for ``"none"`` (the loop without an estimator).
+
+    Examples
+    --------
+    >>> from sftc.campaign import Campaign, configuration
+    >>> make_estimator("none", configuration("paper"), Campaign()) is None
+    True
+    """
+    if name not in _FACTORIES:
+        raise ValueError(f"estimator must be one of {', '.join(map(repr, _FACTORIES))}; "
+                         f"found {name!r}")
+    return _FACTORIES[name](configuration, campaign)
 
 
 def register_estimator(name, factory):

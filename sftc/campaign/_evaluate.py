@@ -19,15 +19,20 @@ from ._spec import RESULT_FIELDS, Campaign, _draw_fault  # noqa: F401  (Campaign
 from ._spec import _seq
 
 #: time (s) at the start of each run excluded from the measured false-alarm rate of an
-#: isolating bank (the members' start-up transient), as in :func:`sftc.triplex.run_triplex`
+#: isolating bank (the members' start-up transient), as in :func:`sftc.casestudy.triplex.run_triplex`
 BANK_BURN_IN = 0.2
 
 
 _CONFIG_CACHE = {}
 
 
-def _configuration(name, substeps):
-    """Build (once per process) a case-study configuration (internal)."""
+def configuration(name, substeps=None):
+    """The case-study configuration ``name`` a campaign runs, built once per process.
+
+    :func:`sftc.casestudy.build_configuration` with ``substeps``, cached (the paper's
+    observer is uncertified by design, so its :class:`~sftc.CertificateWarning` is not
+    repeated for every batch).
+    """
     key = (name, substeps)
     if key not in _CONFIG_CACHE:
         import warnings
@@ -100,7 +105,7 @@ def faulty_sensor(seed, p=3):
     """The sensor an isolating configuration's fault lands on in run ``seed``.
 
     ``numpy.random.default_rng(seed).integers(p)``: the rule of
-    :func:`sftc.triplex.run_triplex`, so that a campaign's seed and ``sftc reproduce
+    :func:`sftc.casestudy.triplex.run_triplex`, so that a campaign's seed and ``sftc reproduce
     triplex --seed`` fault the same sensor; it does not depend on the fault kind (common
     random numbers across faults and estimators).
 
@@ -283,7 +288,7 @@ def _failed(campaign, config, estimator, fault, seed, exc, n_steps=0, batch_size
 
 def _run_batch(campaign, config, estimator_name, fault, seeds, run_timeout=None):
     """Simulate seeds in lock-step (internal; may raise, RunTimeout on time-out)."""
-    cfg = _configuration(config, campaign.substeps)
+    cfg = configuration(config, campaign.substeps)
     est = _FACTORIES[estimator_name](cfg, campaign)
     spec = campaign.fault_spec(fault)
     t, ref, drawn, failures = _signals(campaign, cfg, spec, seeds)
@@ -328,7 +333,7 @@ def _groups(config, cfg, est, drawn):
     One batch, but on an isolating configuration one per faulty sensor
     (:func:`faulty_sensor`): there the fault enters that sensor (``Fs = e_j``), the PID
     feeds it back (so that the fault matters to the loop, as in
-    :func:`sftc.triplex.run_triplex`) and the threshold of (56) is 0 -- the bank
+    :func:`sftc.casestudy.triplex.run_triplex`) and the threshold of (56) is 0 -- the bank
     decides, its fault estimate is zero while no hypothesis is isolated.
     """
     if config not in ISOLATING_CONFIGS:
@@ -346,7 +351,7 @@ def _metrics(campaign, t, sig, i, f, S_i, timed, kw, estimated):
     """Metrics of run i of a simulated batch (internal)."""
     if "feedback" not in kw:
         return run_metrics(t, sig, i, f, S_i, grace=campaign.grace, estimated=estimated)
-    from ..triplex import FALSE_ALARM  # the bank's test as build_triplex configures it
+    from ..casestudy.triplex import FALSE_ALARM  # the bank's test as build_triplex configures it
 
     rec = None if timed is None else tuple(a[i] for a in timed.record())
     return isolation_run_metrics(t, sig, i, f, S_i, kw["feedback"], rec,
@@ -397,7 +402,7 @@ def isolation_run_metrics(timepts, signals, run, fault_signal, true_fault, fault
     false-alarm rate), not the threshold of (56); ``false_alarm_rate`` is measured on the
     fault-free time after ``burn_in``, ``grace`` after each interval excluded (alarm
     time per second = share of fault-free samples with an alarm, comparable with the
-    per-sample ``false_alarm_target``). Isolation (:func:`sftc.triplex.isolation_metrics`):
+    per-sample ``false_alarm_target``). Isolation (:func:`sftc.metrics.isolation_metrics`):
     ``isolated_correctly``, the hypothesis named most often while the fault is nonzero
     is the faulty sensor (per run); ``isolation_accuracy``, the share of the samples
     after the onset with a nonzero fault at which the bank names the faulty sensor;
@@ -413,7 +418,7 @@ def isolation_run_metrics(timepts, signals, run, fault_signal, true_fault, fault
     (2, True, 0.001)
     """
     from .. import metrics
-    from ..triplex import isolation_metrics
+    from ..metrics import isolation_metrics
 
     ref, pos = signals.reference[run], signals.position[run]
     out = {"tracking_rmse": float(metrics.tracking_rms(timepts, ref, pos)),
@@ -477,7 +482,7 @@ def simulate_run(campaign, config, estimator, fault, seed):
     if estimator not in _FACTORIES:
         raise ValueError(f"estimator must be one of {', '.join(map(repr, _FACTORIES))}; "
                          f"found {estimator!r}")
-    cfg = _configuration(config, campaign.substeps)
+    cfg = configuration(config, campaign.substeps)
     est = _FACTORIES[estimator](cfg, campaign)
     spec = campaign.fault_spec(fault)
     t, ref, drawn, failures = _signals(campaign, cfg, spec, (seed,))
@@ -538,7 +543,7 @@ def bank_records(campaign, config="triplex", fault=None, seeds=None):
     fault = campaign.faults[0].name if fault is None else fault
     seeds = campaign.seeds if seeds is None else tuple(
         _nonneg_int("seeds[i]", s) for s in _seq("seeds", seeds))
-    cfg = _configuration(config, campaign.substeps)
+    cfg = configuration(config, campaign.substeps)
     est = _FACTORIES["uio-bank"](cfg, campaign)
     t, ref, drawn, failures = _signals(campaign, cfg, campaign.fault_spec(fault), seeds)
     if failures:

@@ -213,7 +213,7 @@ class Campaign:
 
     def __post_init__(self):
         from ..casestudy import CONFIGURATIONS
-        from ..scenario import Scenario
+        from ..casestudy.scenario import Scenario
 
         configs = _names("configs", self.configs)
         bad = [c for c in configs if c not in CONFIGURATIONS]
@@ -279,11 +279,11 @@ class Campaign:
             val = getattr(self, name)
             if not isinstance(val, (bool, np.bool_)):
                 raise TypeError(f"{name} must be a bool (True or False); found {val!r}")
-        from ..casestudy import _check_substeps
+        from .._validate import check_substeps
 
-        _check_substeps(self.substeps)
+        check_substeps(self.substeps)
         try:
-            _check_substeps(self.filter_substeps)
+            check_substeps(self.filter_substeps)
         except ValueError:
             raise ValueError("filter_substeps must be None (the plant's substeps) or an int "
                              f">= 1; found {self.filter_substeps!r}") from None
@@ -419,7 +419,7 @@ class Campaign:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def scenario(self, seed):
-        """The :class:`sftc.scenario.Scenario` of one seed.
+        """The :class:`sftc.casestudy.scenario.Scenario` of one seed.
 
         Examples
         --------
@@ -428,7 +428,7 @@ class Campaign:
         >>> c.scenario(1).timepts.shape
         (301,)
         """
-        from ..scenario import Scenario
+        from ..casestudy.scenario import Scenario
 
         return Scenario(dt=self.dt, t_final=self.t_final, gap=self.gap,
                         disturbance=self.disturbance,
@@ -512,7 +512,7 @@ def _plain(obj):
 
 def _draw_fault(campaign, spec, seed, timepts):
     """The FaultSignal of one run (internal; see the module docstring)."""
-    from ..faults import _defaults, make_fault
+    from ..faults import default_params, make_fault
 
     if callable(spec.kind):
         return spec.kind(timepts, seed=seed, **spec.params)
@@ -522,7 +522,7 @@ def _draw_fault(campaign, spec, seed, timepts):
     params = dict(spec.params)
     if campaign.randomize_faults and kind != "paper":
         t0, span = float(timepts[0]), float(timepts[-1] - timepts[0])
-        default = _defaults(kind, timepts)
+        default = default_params(kind, timepts)
         draw = {"t_on": t0 + span * rng.uniform(0.15, 0.25),
                 "t_off": t0 + span * rng.uniform(0.6, 0.75)}
         c = rng.uniform(0.5, 1.5)

@@ -89,7 +89,11 @@ class SDPSpec:
         return key if self.region is None else key + (self.region,)
 
 
-def _lmis(spec, P, Q, gamma, epsilon, center, radius_sq, ops):
+def spec_lmis(spec, P, Q, gamma, epsilon, center, radius_sq, ops):
+    """The LMI matrices of one :class:`SDPSpec`, as a list: (31) or (45), then the
+    region's. Without a fixed region the disk (32) takes ``center`` and ``radius_sq`` as
+    given (cvxpy parameters when a compiled problem is re-used over disks), which is
+    where this departs from :func:`sftc.lmi.theorems.design_lmis`."""
     d = spec.data
     mats = []
     if spec.theorem == 1:
@@ -181,7 +185,7 @@ class CvxpyBackend:
             par["gamma"] = gamma
         if spec.theorem == 2 and not spec.epsilon_free:
             par["epsilon"] = epsilon
-        mats = _lmis(spec, P, Q, gamma, epsilon, par["center"], par["radius_sq"],
+        mats = spec_lmis(spec, P, Q, gamma, epsilon, par["center"], par["radius_sq"],
                      Ops(cp.bmat, operator.matmul))
         cons = []
         if spec.mode == "margin":
@@ -317,7 +321,7 @@ class PicosBackend:
         def mm(a, b):  # picos uses '*' for the matrix product ('@' is Kronecker)
             return const(a) * const(b)
 
-        mats = _lmis(spec, P, Q, g, e, float(center), float(radius_sq), Ops(bmat, mm))
+        mats = spec_lmis(spec, P, Q, g, e, float(center), float(radius_sq), Ops(bmat, mm))
         if spec.gamma_free:
             prob.add_constraint(g >= 0)
         if spec.epsilon_free:

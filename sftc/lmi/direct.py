@@ -40,7 +40,7 @@ import time
 
 import numpy as np
 
-from .backends import DEFAULT_MAX_ITERS, DEFAULT_TIME_LIMIT, PHASE1_TRACE, _lmis
+from .backends import DEFAULT_MAX_ITERS, DEFAULT_TIME_LIMIT, PHASE1_TRACE, spec_lmis
 from .theorems import Ops
 
 __all__ = ["ClarabelDirect", "svec"]
@@ -173,7 +173,7 @@ class ClarabelDirect:
 
         def lmis(x):
             P, Q, g, e, _ = self._unpack(x, spec, lay, gamma, epsilon)
-            return _lmis(spec, P, Q, g, e, center, radius_sq, ops)
+            return spec_lmis(spec, P, Q, g, e, center, radius_sq, ops)
 
         # every LMI and P itself are affine in x: constant and one coefficient per variable
         zero = np.zeros(n)

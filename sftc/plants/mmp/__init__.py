@@ -130,12 +130,17 @@ from ._linear import linearize_mmp, mmp_equilibrium
 from ._paper import (mmp_paper_disturbance_matrix, mmp_paper_formula_model,
                      mmp_paper_gammas, mmp_paper_model)
 from ._parameters import MMPParameters
+from ._plant import DISTURBANCE_FORCE, K_V, X0_MM, MMPPlant
 from ._physics import (mmp_chamber_pressures, mmp_jacobian, mmp_physical_model, mmp_rhs,
                        mmp_valve_flows)
 from ._stepping import MMPDiscrete, mmp_step
 
 __all__ = [
     "MMPParameters",
+    "MMPPlant",
+    "K_V",
+    "X0_MM",
+    "DISTURBANCE_FORCE",
     "PARAMETER_SOURCES",
     "STATE_NAMES",
     "INPUT_NAMES",

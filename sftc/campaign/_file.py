@@ -83,7 +83,7 @@ def _type_name(value):
 
 def _fault_params(kind):
     """Allowed parameter names of a library fault kind (internal)."""
-    from .faults import FAULTS
+    from ..faults import FAULTS
 
     sig = inspect.signature(FAULTS[kind])
     return [n for n, p in sig.parameters.items()
@@ -92,8 +92,8 @@ def _fault_params(kind):
 
 
 def _fault(i, item):
-    from .campaign import FaultSpec
-    from .faults import FAULTS
+    from ._spec import FaultSpec
+    from ..faults import FAULTS
 
     where = f"faults[{i}]"
     kinds = ", ".join(map(repr, FAULTS))
@@ -154,11 +154,11 @@ def campaign_from_dict(doc, source="campaign"):
     >>> campaign_from_dict({"seed": 2})
     Traceback (most recent call last):
     ...
-    sftc.campaign_file.CampaignFileError: campaign: unknown key 'seed'; allowed keys: ...
+    sftc.campaign._file.CampaignFileError: campaign: unknown key 'seed'; allowed keys: ...
     """
-    from .campaign import Campaign
-    from .campaign._estimators import _FACTORIES
-    from .casestudy import CONFIGURATIONS
+    from ..casestudy import CONFIGURATIONS
+    from ._estimators import _FACTORIES
+    from ._spec import Campaign
 
     fields = [f.name for f in dataclasses.fields(Campaign)]
     if not isinstance(doc, dict):

@@ -9,7 +9,7 @@ import numpy as np
 WINDOW_NAMES = ("0.2-5 s", "5-9 s", "0.2-9 s", "9-15 s")
 
 
-from .casestudy import CONFIGURATIONS
+from .models import CONFIGURATIONS
 
 
 def paper_inconsistency():
@@ -22,8 +22,8 @@ def paper_inconsistency():
     >>> [round(v, 2) for v in implied + fault], implied[1] < fault[0]
     ([0.93, 1.65, 1.75, 2.09], True)
     """
-    from .casestudy import PAPER_VALUES
-    from .scenario import paper_fault
+    from .models import PAPER_VALUES
+    from ..faults import paper_fault
 
     implied = [e / (1 - perf / 100) for v in PAPER_VALUES.values()
                for e, perf in zip(v["e_ckmax"], v["performance"]) if abs(100 - perf) > 1e-9]
@@ -59,7 +59,7 @@ def register(sub):
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--no-theorem2", dest="theorem2", action="store_false",
-                   help="skip the Theorem-2 analysis of the MMP (sftc.casestudy_theorem2; "
+                   help="skip the Theorem-2 analysis of the MMP (sftc.casestudy.theorem2; "
                         "it steps the physical model for every Jacobian: minutes)")
     p.set_defaults(func=main)
 
@@ -77,7 +77,7 @@ def tables(results):
     >>> print(tables(run_case_study(("paper",))).splitlines()[1])
     ### paper (NOT certified observer), d = 0 (paper: Table 2)
     """
-    from .casestudy import PAPER_VALUES
+    from .models import PAPER_VALUES
 
     lines = []
     for name, res in results.items():
@@ -104,7 +104,7 @@ def tables(results):
             lines.append(f"\nfault_rejection: without SFTC {fr[False]:.4f}, with SFTC "
                          f"{fr[True]:.4f}; fault-estimate RMSE on [0.2, 15] s: "
                          f"{fe[False]:.4f} / {fe[True]:.4f} mm")
-            if "isolated_correctly" in by[True]:  # the triplex bank (sftc.triplex)
+            if "isolated_correctly" in by[True]:  # the triplex bank (sftc.casestudy.triplex)
                 c = by[True]
                 lines.append(
                     f"isolation: fault on sensor {c['faulty_sensor']}, isolated correctly "
@@ -126,7 +126,7 @@ def to_json(results):
     >>> sorted(doc), len(doc["cases"]), list(doc["certificates"])
     (['cases', 'certificates', 'paper'], 4, ['paper'])
     """
-    from .casestudy import PAPER_VALUES
+    from .models import PAPER_VALUES
 
     cases = []
     for res in results.values():
@@ -151,8 +151,8 @@ def main(args):
     >>> args.func is main, args.out, args.workers
     (True, 'sftc-reproduce', 2)
     """
-    from .casestudy import run_case_study
-    from .cli import check_output_path
+    from .._validate import check_output_path
+    from .configurations import run_case_study
 
     configs = [c.strip() for c in args.configs.split(",") if c.strip()]
     bad = [c for c in configs if c not in CONFIGURATIONS]
@@ -185,7 +185,7 @@ def main(args):
     md.append(tables(results))
     th2 = None
     if getattr(args, "theorem2", True) and "dual-sensor" in results:
-        from .casestudy_theorem2 import theorem2_analysis, theorem2_markdown
+        from .theorem2 import theorem2_analysis, theorem2_markdown
 
         th2 = theorem2_analysis(results["dual-sensor"].get("signals"))
         md.append("\n" + theorem2_markdown(th2))
@@ -194,7 +194,7 @@ def main(args):
     print(text)
     os.makedirs(args.out, exist_ok=True)
     if not args.quick:
-        from .plot import case_study_figures
+        from ..plot import case_study_figures
 
         figs = []
         for name in ("paper", "dual-sensor"):

@@ -1,6 +1,6 @@
 """The ``triplex`` case-study configuration: isolate an unknown faulty sensor, compensate it.
 
-The physical MMP (:class:`sftc.casestudy.MMPPlant`) with three position sensors, each
+The physical MMP (:class:`sftc.plants.mmp.MMPPlant`) with three position sensors, each
 with white measurement noise of :data:`NOISE_STD` (2 um). The paper's fault (58) lands on
 one sensor drawn with the seed -- the one the PID feeds back, so that the fault matters to
 the loop -- and neither the observers nor the compensation are told which. A
@@ -22,8 +22,9 @@ offset -- the integrator of A -- plus an opposite bias on the other), and that t
 
 import numpy as np
 
-__all__ = ["NOISE_STD", "FALSE_ALARM", "triplex_model", "build_triplex", "run_triplex",
-           "isolation_metrics"]
+from .._validate import check_substeps
+
+__all__ = ["NOISE_STD", "FALSE_ALARM", "triplex_model", "build_triplex", "run_triplex"]
 
 #: Measurement noise of each position sensor, mm (white, Gaussian).
 NOISE_STD = 2e-3
@@ -45,7 +46,7 @@ def triplex_model(params=None):
     """
     import control as ct
 
-    from .casestudy import dual_sensor_model
+    from .models import dual_sensor_model
 
     sys2, Dd = dual_sensor_model(params)
     sys = ct.ss(sys2.A, sys2.B, np.repeat(np.asarray(sys2.C)[:1], 3, axis=0), 0,
@@ -64,12 +65,13 @@ def build_triplex(*, substeps=None):
     >>> cfg.name, cfg.observer.nmembers, cfg.certified
     ('triplex', 3, True)
     """
-    import sftc
-    from .casestudy import DUAL_REGION, Configuration, MMPPlant, _check_substeps
+    from ..bank import design_uio_bank
+    from ..regions import Disk
+    from .models import DUAL_REGION, Configuration, MMPPlant
 
-    _check_substeps(substeps)
+    check_substeps(substeps)
     sys, Dd = triplex_model()
-    bank = sftc.design_uio_bank(sys, Dd=Dd, region=sftc.Disk(*DUAL_REGION))
+    bank = design_uio_bank(sys, Dd=Dd, region=Disk(*DUAL_REGION))
     bank.configure(noise_cov=NOISE_STD ** 2, false_alarm=FALSE_ALARM, test="chi2")
     plant = MMPPlant(nsensors=3, model="reduced", substeps=substeps)
     plant.initial = plant.initial_state()
@@ -79,50 +81,6 @@ def build_triplex(*, substeps=None):
     # the fault matrix campaigns apply (sensor 0, the PID's default feedback);
     # run_triplex draws the faulty sensor with the seed instead
     return Configuration("triplex", plant, bank, np.eye(3)[:, [0]], certified, notes)
-
-
-def isolation_metrics(timepts, isolated, s, faulty, onset):
-    """Isolation figures of one run: correct, time to isolate, accuracy.
-
-    ``isolated`` (T,) int are the bank's decisions (-1 for none); ``s`` the fault,
-    ``faulty`` the sensor it is on, ``onset`` its start (s). ``isolated_correctly``: the
-    hypothesis named most often while the fault is nonzero is ``faulty``.
-
-    Examples
-    --------
-    >>> t = np.arange(6) * 0.1
-    >>> m = isolation_metrics(t, np.array([-1, -1, 2, 2, 2, -1]),
-    ...                       np.array([0, 0, 1, 1, 1, 0.0]), 2, 0.2)
-    >>> m["isolated_correctly"], m["time_to_isolate"], m["isolation_accuracy"]
-    (True, 0.0, 1.0)
-    """
-    from .faults import _as_timepts, _real
-
-    timepts = _as_timepts(timepts)
-    T = timepts.shape[0]
-    isolated = np.asarray(isolated)
-    if isolated.shape != (T,) or not np.issubdtype(isolated.dtype, np.integer):
-        raise ValueError(f"isolated must be {T} ints (as timepts), -1 for none; found "
-                         f"shape {isolated.shape}, dtype {isolated.dtype}")
-    s = np.asarray(s, float)
-    if s.shape != (T,):
-        raise ValueError(f"s must have shape ({T},) (as timepts); found {s.shape}")
-    if isinstance(faulty, bool) or not isinstance(faulty, (int, np.integer)) or faulty < 0:
-        raise ValueError(f"faulty must be a sensor index, an int >= 0; found {faulty!r}")
-    onset = _real("onset", onset)
-    on = (s != 0) & (timepts >= onset)
-    iso_on = isolated[on]
-    named = iso_on[iso_on >= 0]
-    majority = int(np.bincount(named, minlength=faulty + 1).argmax()) if named.size else -1
-    hit = np.flatnonzero((isolated == faulty) & (timepts >= onset))
-    out = {
-        "faulty_sensor": int(faulty),
-        "isolated_correctly": bool(majority == faulty),
-        "time_to_isolate": float(timepts[hit[0]] - onset) if hit.size else float("nan"),
-        "isolation_accuracy": float(np.mean(iso_on == faulty)) if iso_on.size else float("nan"),
-        "wrong_isolation": float(np.mean((isolated >= 0) & (isolated != faulty))),
-    }
-    return out
 
 
 def run_triplex(*, gap="zero", seed=0, substeps=None):
@@ -142,11 +100,12 @@ def run_triplex(*, gap="zero", seed=0, substeps=None):
     >>> [c["isolated_correctly"] for c in res["cases"]]      # doctest: +SKIP
     [True, True, True, True]
     """
-    from . import metrics
-    from .casestudy import RUNS
-    from .pid import PAPER_GAINS
-    from .scenario import PAPER_WINDOWS, paper_scenario
-    from .simulate import simulate_closed_loop
+    from .. import metrics
+    from ..metrics import PAPER_WINDOWS, isolation_metrics
+    from ..pid import PAPER_GAINS
+    from ..simulate import simulate_closed_loop
+    from .models import RUNS
+    from .scenario import paper_scenario
 
     cfg = build_triplex(substeps=substeps)
     bank = cfg.observer

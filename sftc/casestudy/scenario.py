@@ -41,9 +41,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sftc import faults as _faults
-from sftc.faults import (_as_times, _as_timepts, _check_gap, _real, as_generator,
-                         paper_fault, paper_fault_intervals, paper_profile)
+from .. import faults as _faults
+from .._validate import as_generator, as_times, as_timepts, real
+from ..faults import check_gap, paper_fault, paper_fault_intervals, paper_profile
+from ..metrics import PAPER_WINDOWS
 
 __all__ = [
     "reference",
@@ -63,8 +64,6 @@ GAP_POLICIES = _faults.GAP_POLICIES
 #: breakpoints of (58) in seconds; the piece starting at each applies from it on
 PAPER_FAULT_BREAKPOINTS = _faults.PAPER_FAULT_BREAKPOINTS
 
-#: the evaluation windows of Tables 2 and 3 (s)
-PAPER_WINDOWS = [(0.2, 5.0), (5.0, 9.0), (0.2, 9.0), (9.0, 15.0)]
 
 
 def reference(t):
@@ -91,7 +90,7 @@ def reference(t):
     >>> round(reference(1.0), 6)
     2.25128
     """
-    arr, scalar = _as_times(t)
+    arr, scalar = as_times(t)
     out = np.sin(0.85 * arr) + 1.5  # (57)
     return float(out) if scalar else out
 
@@ -142,8 +141,8 @@ def paper_disturbance(timepts, seed, amplitude=0.0045, n_runs=None):
     >>> bool(np.array_equal(d, paper_disturbance(np.arange(1000) * 1e-3, seed=0)))
     True
     """
-    t = _as_timepts(timepts)
-    amplitude = _real("amplitude", amplitude, nonneg=True)
+    t = as_timepts(timepts)
+    amplitude = real("amplitude", amplitude, nonneg=True)
     n_runs = _n_runs(n_runs)
     shape = t.shape if n_runs is None else (n_runs, t.shape[0])
     return amplitude * as_generator(seed).random(shape)
@@ -209,15 +208,15 @@ class Scenario:
     measurement_noise: float = 0.0
 
     def __post_init__(self):
-        dt = _real("dt", self.dt, positive=True)
-        t_final = _real("t_final", self.t_final, positive=True)
+        dt = real("dt", self.dt, positive=True)
+        t_final = real("t_final", self.t_final, positive=True)
         steps = t_final / dt
         if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
             raise ValueError(
                 f"t_final must be a multiple of dt={dt}; found t_final={t_final} "
                 f"(t_final/dt = {steps})"
             )
-        _check_gap(self.gap)
+        check_gap(self.gap)
         if not isinstance(self.disturbance, (bool, np.bool_)):
             raise TypeError(
                 f"disturbance must be a bool; found {type(self.disturbance).__name__}"
@@ -226,8 +225,8 @@ class Scenario:
             raise TypeError(f"seed must be an int; found {type(self.seed).__name__}")
         if self.seed < 0:
             raise ValueError(f"seed must be a non-negative int; found {self.seed}")
-        amp = _real("disturbance_amplitude", self.disturbance_amplitude, nonneg=True)
-        std = _real("measurement_noise", self.measurement_noise, nonneg=True)
+        amp = real("disturbance_amplitude", self.disturbance_amplitude, nonneg=True)
+        std = real("measurement_noise", self.measurement_noise, nonneg=True)
         for name, value in (
             ("dt", dt),
             ("t_final", t_final),

@@ -1,0 +1,157 @@
+"""The compiled path of :func:`sftc.simulate_closed_loop` (internal).
+
+Which loops the compiled kernel (``closed_loop_linear`` of :mod:`sftc._kernels`, the
+``fast`` extra) covers, the checks it reports back, and the call that runs it.
+"""
+
+import math
+
+import numpy as np
+
+from . import _kernels
+from ._loop import check_steps, step_range
+from .plants.base import LinearPlant
+
+__all__ = ["RECORDABLE", "check_deferred", "check_record", "dummies", "fast_supported",
+           "uio_class", "run_compiled"]
+
+
+_DEFERRED = ("reference", "fault", "disturbance", "noise")  # columns 3-6 of chk
+
+
+def check_deferred(t, chk=None, arrays=None):
+    """The checks :func:`_check_timing` and ``sftc.simulate._batch`` left to the compiled loop,
+    with their messages and in their order: from the kernel's ``chk`` (one row per run:
+    smallest and largest step of ``t``, then sums that are NaN exactly when ``t``, the
+    reference, the fault, the disturbance or the noise has a non-finite value; see
+    ``sftc._kernels``), or, when the loop did not run compiled, from ``arrays`` (the
+    four inputs, or None where absent) directly."""
+    if chk is not None:
+        # every run reads the same t, so row 0 has its steps; a column sum is NaN exactly
+        # when an entry is (the entries are 0 or NaN)
+        row = (chk[0] if chk.shape[0] == 1 else
+               np.concatenate([chk[0, :3], chk[:, 3:].sum(axis=0)])).tolist()
+        if t.size > 1:
+            check_steps(t, row[0], row[1], row[2] == row[2])
+        if row[3] + row[4] + row[5] + row[6] == 0.0:  # the common case: all finite
+            return
+        bad = [v != v for v in row[3:]]
+    else:
+        if t.size > 1:
+            check_steps(t, *step_range(t), math.isfinite(t[0]))
+        bad = [a is not None and not np.isfinite(a).all() for a in arrays]
+    for name, b in zip(_DEFERRED, bad):
+        if b:
+            raise ValueError(f"{name} must be finite; found non-finite values")
+
+
+RECORDABLE = ("position", "measured", "compensated", "feedback", "xhat", "shat", "residual",
+              "alarm", "control", "states")
+_RUN_BY_TIME = ("position", "feedback", "alarm", "control")  # (N, T); the others (N, ., T)
+
+
+_RECORDS = {}
+
+
+def check_record(record):
+    """The recorded signals: their names (a frozenset) and, for the compiled loop, one
+    flag per name of ``RECORDABLE`` (a tuple and its array). Cached per ``record``: the
+    check runs once per distinct value, not once per call."""
+    try:
+        return _RECORDS[record]
+    except (KeyError, TypeError):  # TypeError: a list, not hashable
+        pass
+    names = RECORDABLE if record is None else (record,) if isinstance(record, str) \
+        else tuple(record)
+    bad = [r for r in names if r not in RECORDABLE]
+    if bad:
+        raise ValueError(f"record must name signals among {', '.join(RECORDABLE)}; "
+                         f"found {', '.join(map(repr, bad))}")
+    keep = frozenset(names)
+    flags = tuple(name in keep for name in RECORDABLE)
+    arr = np.array(flags)
+    arr.setflags(write=False)  # shared by every call with this record
+    out = keep, (flags, arr)
+    if isinstance(record, (tuple, str, type(None))) and len(_RECORDS) < 64:
+        _RECORDS[record] = out
+    return out
+
+
+_DUMMIES = {}
+
+
+def dummies():
+    """Every output of the compiled loop as a dummy (a new dict of shared 1 x ... x 1
+    arrays): the recorded ones are then replaced; the others are never written (the
+    recorded outputs are constants of the compiled kernel)."""
+    if not _DUMMIES:
+        shared = {(nd, b): np.empty((1,) * nd, bool if b else float)
+                  for nd in (2, 3) for b in (False, True)}
+        _DUMMIES.update({name: shared[(2 if name in _RUN_BY_TIME else 3, name == "alarm")]
+                         for name in RECORDABLE})
+    return dict(_DUMMIES)
+
+
+def _lead(arr):
+    """Drop a broadcast (zero-stride) run axis to length 1, without copying the rest."""
+    if arr.shape[0] > 1 and arr.strides[0] == 0:
+        arr = arr[:1]
+    return np.ascontiguousarray(arr)
+
+
+def fast_supported(plant, observer, ctrl):
+    return (type(plant) is LinearPlant and plant.ninputs == 1 and plant.ndisturbances <= 1
+            and type(observer) is uio_class() and observer.ninputs == 1
+            and not np.asarray(observer.descriptor.D).any()
+            and ctrl.derivative == "error"
+            and (ctrl.output_limits is None or ctrl.anti_windup == "clamp"))
+
+
+_UIO = []
+
+
+def uio_class():
+    if not _UIO:  # imported once on first use, not on every call
+        from .observer import UnknownInputObserver
+
+        _UIO.append(UnknownInputObserver)
+    return _UIO[0]
+
+
+def run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z, mask,
+                  feedback, Fs, u_op, out, rec, no_noise, t):
+    """Run the compiled loop; returns its input checks (``chk`` of the kernel).
+
+    ``rec``: the recorded outputs' flags (tuple, array) of :func:`check_record`; ``Z``:
+    the observer's initial states, or None for the kernel's own ``z_0`` of
+    ``observer_initial="exact"``."""
+    rec, rec_flags = rec
+    _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
+    # threads pay off only with several runs per thread
+    kernel = _kernels.specialized(
+        "closed_loop_linear", parallel=len(X) >= 8, n=plant.nstates, p=plant.noutputs,
+        q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults, rec=rec)
+    nb, nm = observer.nstates, observer.nplant
+    # the residual's prediction matrix on [xhat; shat]: C_bar = [C, Fs] for (55), [C, 0]
+    # for the fault residual (SensorFaultCompensator.residual)
+    Cres = np.zeros((Fo.shape[0], nb))
+    Cres[:, :nm] = observer.plant_C
+    if residual == "paper":
+        Cres[:, nm:] = Fo
+    lo, hi = ctrl.output_limits if ctrl.output_limits is not None else (0.0, 0.0)
+    c = np.ascontiguousarray
+    W = plant._W if plant.ndisturbances else np.zeros((plant.nstates, 1))
+    chk = np.empty((len(X), 7))
+    kernel(c(plant.A), c(plant.B), c(plant.C), c(W), c(Fs), c(observer.SA),
+           c(observer.L1), c(observer.descriptor.C), c(observer.H), c(observer.L),
+           c(observer.SB), c(Fo), c(Cres),
+           thr, ctrl.Kp, ctrl.Ki, ctrl.Kd, ctrl.dt,
+           ctrl.output_limits is not None, float(lo), float(hi),
+           _lead(R), _lead(S), _lead(Dist),
+           V if no_noise else _lead(V),
+           c(X), np.empty((1, 1)) if Z is None else c(Z), Z is None, c(mask), int(feedback),
+           float(u_op), int(plant.position_index), rec_flags,
+           out["position"], out["measured"], out["compensated"], out["feedback"],
+           out["xhat"], out["shat"], out["residual"], out["alarm"], out["control"],
+           out["states"], t, chk)
+    return chk

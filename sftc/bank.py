@@ -1,0 +1,716 @@
+"""The UIO bank: one certified UIO per sensor-fault hypothesis (generalised scheme).
+
+:func:`design_uio_bank` designs member i by :func:`sftc.design_uio` with ``Fs = Fs_i``;
+:class:`UIOBank` runs them side by side, whitens their residuals (55) with the exact
+residual covariance (:mod:`sftc.residual_tests`), tests them (chi2 / CUSUM / GLR at a
+stated false-alarm rate) and decides per sample which hypothesis is isolated
+(:func:`sftc.isolation.decide`). Isolability, the structural question of whether the
+hypotheses can be told apart at all, is :func:`sftc.isolability`
+(:mod:`sftc.isolation`).
+"""
+
+
+import numpy as np
+
+from . import residual_tests as rt
+from ._validate import as_matrix, check_choice
+from .descriptor import check_sys
+from .exceptions import InfeasibleDesignError, NotFittedError, UIODesignError, \
+    UIOExistenceError
+from .isolation import IsolationResult, check_hypotheses, decide, isolability
+
+__all__ = ["design_uio_bank", "UIOBank"]
+
+
+def _fmt(v):
+    return np.array2string(np.asarray(v), precision=4, suppress_small=True)
+
+
+def _member_thresholds(threshold, h):
+    """``threshold`` as one value per member (a scalar is shared), else an error."""
+    try:
+        thr = np.asarray(threshold, float)
+    except (TypeError, ValueError):
+        raise TypeError("threshold must be a number or one number per member; found "
+                        f"{type(threshold).__name__}") from None
+    if thr.ndim > 1 or (thr.ndim == 1 and thr.shape[0] not in (1, h)):
+        raise ValueError(f"threshold must be a number or one per member ({h}); found "
+                         f"shape {thr.shape}")
+    return np.broadcast_to(thr, (h,)).copy()
+
+
+class UIOBank:
+    """A bank of certified UIOs, one per sensor-fault hypothesis (generalised scheme).
+
+    Built by :func:`design_uio_bank`. Implements the batch interface of
+    :func:`sftc.simulate_closed_loop`, so that the closed loop compensates the isolated
+    hypothesis: for the simulator the bank's fault matrix is ``I_p`` and its fault
+    estimate is ``Fs_j shat_j`` of the isolated hypothesis j (zero while none is
+    isolated), so ``y_c = y - Fs_j shat_j``. Configure its test first
+    (:meth:`configure`), and run the loop with ``threshold=0`` so that the bank's test
+    alone switches the compensation.
+
+    Attributes
+    ----------
+    members : list of UnknownInputObserver
+        Member i is decoupled from hypothesis i.
+    Fs_list : list of ndarray
+    report : IsolabilityReport
+    detector_ : object
+        Set by :meth:`configure` (the test used in the closed loop).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, sftc
+    >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1)
+    >>> bank = sftc.design_uio_bank(sys, region=sftc.Disk(0.0, 0.5))
+    >>> bank
+    UIOBank(3 members, noutputs=3, isolable=True, all certified)
+    >>> y = np.zeros((3, 200)); y[2, 100:] += 1.0     # sensor 2 biased from k = 100
+    >>> res = bank.isolate(y, np.zeros((1, 200)), noise_cov=0.01, false_alarm=1e-3)
+    >>> int(res.isolated[-1]), bool(res.alarm[:100].any())
+    (2, False)
+    """
+
+    def __init__(self, members, Fs_list, report=None, name="uio_bank"):
+        self.members = list(members)
+        if not self.members:
+            raise ValueError("members must hold at least one observer; found none")
+        for i, m in enumerate(self.members):
+            if not hasattr(m, "descriptor") or not hasattr(m, "dt"):
+                raise TypeError(f"members[{i}] must be an UnknownInputObserver; found "
+                                f"{type(m).__name__}")
+        self.Fs_list = [as_matrix(f"Fs_list[{i}]", F) for i, F in enumerate(Fs_list)]
+        if len(self.Fs_list) != len(self.members):
+            raise ValueError(f"Fs_list must hold one hypothesis per member "
+                             f"({len(self.members)}); found {len(self.Fs_list)}")
+        self.report = report
+        self.name = name
+        m0 = self.members[0]
+        self.dt = m0.dt
+        self._cache = {}
+        self.detector_ = None
+
+    # sizes and the simulator's view ---------------------------------------------
+    @property
+    def nmembers(self):
+        """Number of hypotheses h.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.nmembers
+        3
+        """
+        return len(self.members)
+
+    @property
+    def noutputs(self):
+        """Number of measurements p.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.noutputs
+        3
+        """
+        return self.members[0].noutputs
+
+    @property
+    def nmeasurements(self):
+        """Number of measurements p the members read (as ``UnknownInputObserver``).
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.nmeasurements, bank.ncontrols
+        (3, 1)
+        """
+        return self.members[0].noutputs
+
+    @property
+    def ncontrols(self):
+        """Number of known plant inputs m the members read.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.ncontrols
+        1
+        """
+        return self.members[0].ninputs
+
+    @property
+    def ninputs(self):
+        """Number of known inputs m.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.ninputs
+        1
+        """
+        return self.members[0].ninputs
+
+    @property
+    def nplant(self):
+        """Plant state dimension n.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.nplant
+        1
+        """
+        return self.members[0].nplant
+
+    @property
+    def nfaults(self):
+        """p: the simulator sees the isolated fault in sensor coordinates.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.nfaults
+        3
+        """
+        return self.noutputs
+
+    @property
+    def Fs(self):
+        """``I_p``: the bank's fault estimate is ``Fs_j shat_j``, in sensor coordinates.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 2, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.Fs
+        array([[1., 0.],
+               [0., 1.]])
+        """
+        return np.eye(self.noutputs)
+
+    @property
+    def plant_C(self):
+        """Output matrix of the plant model (p x n).
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 2, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.plant_C
+        array([[1.],
+               [1.]])
+        """
+        return self.members[0].plant_C
+
+    def __repr__(self):
+        cert = all(m.certificate is not None and m.certificate.ok for m in self.members)
+        iso = None if self.report is None else self.report.isolable
+        return (f"UIOBank({self.nmembers} members, noutputs={self.noutputs}, "
+                f"isolable={iso}, {'all certified' if cert else 'NOT all certified'})")
+
+    def dc_gains(self):
+        """Smallest singular value of each member's steady-state fault response.
+
+        Entry (i, j) is :math:`\\sigma_{min}(T_i(1) F_{s,j})` with
+        :math:`T_i(1) = I - \\bar C_i (I - F_i)^{-1}(L_{1,i} + H_i)`: zero exactly where
+        :func:`isolability`'s matrix is False (up to rounding).
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> G = bank.dc_gains()
+        >>> bool(np.all(np.diag(G) < 1e-9)), bool(np.all(G + np.eye(3) > 0.1))
+        (True, True)
+        """
+        h = self.nmembers
+        G = np.zeros((h, h))
+        for i, m in enumerate(self.members):
+            Cb = m.descriptor.C
+            T1 = np.eye(self.noutputs) - Cb @ np.linalg.solve(np.eye(m.nstates) - m.F,
+                                                               m.L1 + m.H)
+            for j, Fj in enumerate(self.Fs_list):
+                G[i, j] = np.linalg.svd(T1 @ Fj, compute_uv=False).min()
+        return G
+
+    # residuals --------------------------------------------------------------------
+    def residuals(self, outputs, inputs=None, timepts=None):
+        """Members' residuals (55) and fault estimates over a record.
+
+        Returns ``(timepts, R, shat)`` with R of shape (h, p, T) and shat a list of
+        (q_i, T) arrays.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> t, R, shat = bank.residuals(np.zeros((3, 5)), np.zeros((1, 5)))
+        >>> R.shape, [s.shape for s in shat]
+        ((3, 3, 5), [(1, 5), (1, 5), (1, 5)])
+        """
+        R, shat = [], []
+        for m in self.members:
+            res = m.estimate(outputs, inputs, timepts=timepts)
+            p, n, q = m.noutputs, m.nplant, m.nfaults
+            R.append(res.outputs[n + q + p:])
+            shat.append(res.outputs[n:n + q])
+            timepts = res.time
+        return timepts, np.stack(R), shat
+
+    def _whiteners(self, noise_cov, disturbance_cov=None):
+        return self._joint(noise_cov, disturbance_cov)[1]
+
+    def _joint(self, noise_cov, disturbance_cov=None):
+        """(joint residual covariance, members' whiteners), cached per covariance."""
+        R = rt.check_noise_cov(noise_cov, self.noutputs)
+        key = ("W", R.tobytes(), None if disturbance_cov is None
+               else np.asarray(disturbance_cov, float).tobytes())
+        if key not in self._cache:
+            S = rt.residual_covariance(self, R, disturbance_cov)
+            p = self.noutputs
+            Ws = [rt.whitener(S[i * p:(i + 1) * p, i * p:(i + 1) * p])
+                  for i in range(self.nmembers)]
+            self._cache[key] = (S, Ws)
+        return self._cache[key]
+
+    def detector(self, noise_cov=None, false_alarm=1e-3, test="chi2", *, threshold=None,
+                 shift=1.0, window=50, correction="exact", disturbance_cov=None):
+        """The statistics and thresholds of ``test`` (see :meth:`isolate`).
+
+        Returns ``(detector, calibration_or_None, note)``.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> det, cal, note = bank.detector(0.01, 1e-3, "chi2", correction="bonferroni")
+        >>> det.thresholds.round(2), cal
+        (array([16.01, 16.01, 16.01]), None)
+        """
+        test = check_choice("test", test, rt.TESTS)
+        correction = check_choice("correction", correction, ("exact", "bonferroni"))
+        h = self.nmembers
+        if test == "fixed":
+            if threshold is None or isinstance(threshold, (str, rt.Calibration)):
+                raise ValueError("test='fixed' needs threshold: the level k of (56) in the "
+                                 "units of y (no level suits every plant; the case study's "
+                                 f"is 0.05 mm); found {threshold!r}")
+            thr = _member_thresholds(threshold, h)
+            if np.any(~np.isfinite(thr)) or np.any(thr < 0):
+                raise ValueError(f"threshold must be finite and >= 0; found {thr}")
+            Ws = [np.eye(self.noutputs)] * h
+            return rt.Detector("fixed", Ws, thr, {}), None, \
+                f"fixed threshold {thr[0]:g} on max |r| (the logic of (56))"
+        false_alarm = rt.check_false_alarm(false_alarm)
+        opts = rt.stat_options(test, shift, window)
+        S, Ws = self._joint(noise_cov, disturbance_cov)
+        df = np.array([w.shape[0] for w in Ws])
+        cal = None
+        if isinstance(threshold, rt.Calibration):
+            if threshold.test != test or threshold.options != opts:
+                raise ValueError(f"threshold is a Calibration of test {threshold.test!r} "
+                                 f"with {threshold.options}; found test {test!r} with {opts}")
+            cal, thr, note = threshold, threshold.thresholds, threshold.note()
+        elif isinstance(threshold, str) or threshold is None:
+            mode = "auto" if threshold is None else threshold
+            check_choice("threshold", mode, ("auto", "approx", "calibrate"))
+            thr = rt.approximate_thresholds(test, df, false_alarm, opts)
+            note = (f"{test} thresholds from the documented approximation at "
+                    f"alpha/h = {false_alarm / h:.3g} per member (Bonferroni)")
+            if test == "chi2" and mode == "auto" and correction == "exact":
+                key = ("exact", false_alarm, S.tobytes())
+                if key not in self._cache:
+                    self._cache[key] = rt.exact_chi2_factor(S, Ws, thr, false_alarm)
+                c = self._cache[key]
+                thr = thr * c
+                note = (f"chi2 thresholds exact over the members: Bonferroni thresholds "
+                        f"scaled by {c:.4g} so that the bank's rate under the joint "
+                        f"Gaussian law of the residuals is {false_alarm:g}")
+            elif mode == "calibrate" or (test != "chi2" and mode == "auto"):
+                key = ("cal", test, false_alarm, tuple(sorted(opts.items())),
+                       rt.check_noise_cov(noise_cov, self.noutputs).tobytes())
+                if key not in self._cache:
+                    self._cache[key] = rt.calibrate(self, noise_cov, false_alarm, test,
+                                                    shift=shift, window=window,
+                                                    disturbance_cov=disturbance_cov)
+                cal = self._cache[key]
+                thr, note = cal.thresholds, cal.note()
+        else:
+            thr = _member_thresholds(threshold, h)
+            if np.any(~np.isfinite(thr)) or np.any(thr <= 0):
+                raise ValueError(f"threshold must be positive and finite; found {thr}")
+            note = f"{test} thresholds given by the user: {thr}"
+        return rt.Detector(test, Ws, thr, opts), cal, note
+
+    def calibrate(self, noise_cov, false_alarm, test="cusum", *, runs=20, length=20_000,
+                  seed=0, shift=1.0, window=50, burn_in=None, disturbance_cov=None):
+        """Calibrate the thresholds of ``test`` by simulation (:func:`sftc.residual_tests.calibrate`).
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> cal = bank.calibrate(0.01, 1e-2, "glr", runs=4, length=2000, window=20)
+        >>> cal.test, cal.thresholds.shape
+        ('glr', (3,))
+        """
+        return rt.calibrate(self, noise_cov, false_alarm, test, runs=runs, length=length,
+                            seed=seed, shift=shift, window=window, burn_in=burn_in,
+                            disturbance_cov=disturbance_cov)
+
+    def isolate(self, outputs, inputs=None, *, noise_cov=None, false_alarm=1e-3,
+                test="chi2", threshold=None, shift=1.0, window=50, correction="exact",
+                disturbance_cov=None, timepts=None):
+        """Detect and isolate sensor faults over a record.
+
+        Parameters
+        ----------
+        outputs : array_like, shape (p, T)
+            Measurements (in the model's coordinates).
+        inputs : array_like, shape (m, T), optional
+            Known inputs.
+        noise_cov : array_like
+            Measurement noise covariance R, p x p positive definite (required except for
+            ``test="fixed"``).
+        false_alarm : float
+            Probability per sample that the *bank* alarms on fault-free data, in (0, 1).
+        test : {"chi2", "cusum", "glr", "fixed"}
+            See :mod:`sftc.residual_tests`.
+        threshold : None, "approx", "calibrate", sftc.residual_tests.Calibration, float or array_like
+            None (default): chi2 per ``correction``; CUSUM and GLR calibrated by
+            simulation (cached; 20 records of 20 000 samples, seed 0), because their
+            approximations assume white residuals. ``"approx"``: the documented
+            approximation only (Bonferroni over the members). ``"calibrate"``: by
+            simulation for every test (chi2 too). A :class:`~sftc.residual_tests.Calibration` or numbers:
+            used as given. For ``"fixed"``: k of (56), required.
+        shift : float
+            CUSUM design shift (whitened standard deviations).
+        window : int
+            GLR window (samples).
+        correction : {"exact", "bonferroni"}
+            How chi2 spreads ``false_alarm`` over the members (see the module).
+        disturbance_cov : array_like, optional
+            White disturbance covariance through the members' Dd.
+        timepts : array_like, optional
+
+        Returns
+        -------
+        IsolationResult
+
+        Raises
+        ------
+        ValueError, TypeError
+            ``noise_cov`` not positive definite, ``false_alarm`` outside (0, 1), an
+            unknown test, bad shapes.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1)
+        >>> bank = sftc.design_uio_bank(sys, region=sftc.Disk(0.0, 0.5))
+        >>> rng = np.random.default_rng(0)
+        >>> y = 0.1 * rng.standard_normal((3, 400)); y[0, 200:] += 0.6   # bias, 6 std
+        >>> res = bank.isolate(y, np.zeros((1, 400)), noise_cov=0.01, false_alarm=1e-3)
+        >>> res.time_to_isolate(0, t0=20.0) < 1.0
+        True
+        """
+        det, cal, note = self.detector(noise_cov, false_alarm, test, threshold=threshold,
+                                       shift=shift, window=window, correction=correction,
+                                       disturbance_cov=disturbance_cov)
+        t, R, shat = self.residuals(outputs, inputs, timepts)
+        G = det.statistics(R[None])[0]
+        score = G / det.thresholds[:, None]
+        T = G.shape[1]
+        alarm = np.zeros(T, bool)
+        iso = np.full(T, -1)
+        prev = np.array([-1])
+        for k in range(T):
+            a, prev = decide(score[None, :, k], prev)
+            alarm[k], iso[k] = a[0], prev[0]
+        est = np.full((self.noutputs, T), np.nan)
+        for j, F in enumerate(self.Fs_list):
+            mask = iso == j
+            est[:, mask] = F @ shat[j][:, mask]
+        return IsolationResult(t, alarm, iso, G, det.thresholds, est, shat, R, test,
+                               None if test == "fixed" else float(false_alarm), cal, note)
+
+    # closed loop ------------------------------------------------------------------
+    def configure(self, noise_cov=None, false_alarm=1e-3, test="chi2", **options):
+        """Fix the test used in the closed loop (batch interface, :meth:`to_iosystem`).
+
+        Same arguments as :meth:`isolate`; returns the bank.
+
+        Examples
+        --------
+        >>> import control as ct, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5))
+        >>> bank.configure(noise_cov=0.01, false_alarm=1e-3).detector_.test
+        'chi2'
+        """
+        self.detector_, self.calibration_, self.note_ = self.detector(
+            noise_cov, false_alarm, test, **options)
+        return self
+
+    def _need_detector(self):
+        if self.detector_ is None:
+            raise NotFittedError("the bank's test is not configured: call "
+                                 "bank.configure(noise_cov=..., false_alarm=..., test=...) "
+                                 "before simulating or converting it")
+        return self.detector_
+
+    def batch_start(self, N, xbar0, y0):
+        """Start N runs: member i from ``xbar0[:, :n]`` and zero fault estimate.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5)).configure(0.01)
+        >>> Z = bank.batch_start(2, np.zeros((2, 4)), np.zeros((2, 3)))
+        >>> bank.batch_correct(Z, np.zeros((2, 3))).shape       # [xhat, Fs_j shat_j]
+        (2, 4)
+        """
+        det = self._need_detector()
+        n = self.nplant
+        x0 = np.asarray(xbar0, float)[:, :n]
+        Zs = [m.batch_start(N, np.hstack([x0, np.zeros((N, m.nfaults))]), y0)
+              for m in self.members]
+        return {"z": Zs, "stat": det.start(N), "prev": np.full(N, -1)}
+
+    def _correct(self, Z, y):
+        det = self.detector_
+        xb = [m.batch_correct(z, y) for m, z in zip(self.members, Z["z"])]
+        r = np.stack([y - x @ m.descriptor.C.T for m, x in zip(self.members, xb)], axis=1)
+        g, stat = det.step(Z["stat"], r)
+        alarm, iso = decide(g / det.thresholds, Z["prev"])
+        n, N = self.nplant, y.shape[0]
+        xs = np.stack([x[:, :n] for x in xb], axis=1)  # (N, h, n)
+        xhat = np.where((iso >= 0)[:, None], xs[np.arange(N), np.maximum(iso, 0)],
+                        xs.mean(axis=1))
+        fault = np.zeros((N, self.noutputs))
+        for j, F in enumerate(self.Fs_list):
+            sel = iso == j
+            if np.any(sel):
+                fault[sel] = xb[j][sel, n:] @ F.T
+        return np.hstack([xhat, fault]), {"xb": xb, "stat": stat, "prev": iso,
+                                          "alarm": alarm, "g": g}
+
+    def batch_correct(self, Z, y):
+        """Estimates ``[xhat, Fs_j shat_j]`` (N, n + p) of the isolated hypothesis j.
+
+        Runs the members' correction (19), the test and the decision at this sample;
+        ``xhat`` is the isolated member's (the members' mean while none is isolated) and
+        the fault part is zero while none is isolated.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5)).configure(0.01)
+        >>> Z = bank.batch_start(1, np.zeros((1, 4)), np.zeros((1, 3)))
+        >>> bank.batch_correct(Z, np.zeros((1, 3)))
+        array([[0., 0., 0., 0.]])
+        """
+        out, Z["pending"] = self._correct(Z, y)
+        return out
+
+    def batch_advance(self, Z, xhat, y, u):
+        """Advance every member (19) and commit the test's state.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5)).configure(0.01)
+        >>> y = np.zeros((1, 3))
+        >>> Z = bank.batch_start(1, np.zeros((1, 4)), y)
+        >>> Z = bank.batch_advance(Z, bank.batch_correct(Z, y), y, np.zeros((1, 1)))
+        >>> sorted(Z)
+        ['prev', 'stat', 'z']
+        """
+        pend = Z.get("pending")
+        if pend is None:
+            _, pend = self._correct(Z, y)
+        zs = [m.batch_advance(z, x, y, u) for m, z, x in zip(self.members, Z["z"], pend["xb"])]
+        return {"z": zs, "stat": pend["stat"], "prev": pend["prev"]}
+
+    def to_iosystem(self, name=None):
+        """The bank with its configured test as a ``control.NonlinearIOSystem``.
+
+        Inputs ``y[k]`` then ``u[j]``; outputs ``xhat[i]`` (n), ``fhat[k]`` (p, the isolated
+        hypothesis' fault estimate in sensor coordinates), ``g[i]`` (the members'
+        statistics), ``alarm`` and ``isolated`` (-1 for none); states: the members' z,
+        the test's memory and the last decision.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5)).configure(0.01)
+        >>> io = bank.to_iosystem()
+        >>> io.ninputs, io.noutputs, io.nstates
+        (4, 9, 7)
+        >>> t = np.arange(50) * 0.1
+        >>> y = np.zeros((3, 50)); y[1, 20:] = 1.0
+        >>> resp = ct.input_output_response(io, t, np.vstack([y, np.zeros(50)]))
+        >>> int(resp.outputs[-1, -1])                         # isolated: sensor 1
+        1
+        """
+        import control as ct
+
+        det = self._need_detector()
+        p, m, n, h = self.noutputs, self.ninputs, self.nplant, self.nmembers
+        proto = self.batch_start(1, np.zeros((1, n + p)), np.zeros((1, p)))
+        zsizes = [z.shape[1] for z in proto["z"]]
+        stat0 = proto["stat"]
+        stat_shapes = ([] if stat0 is None else
+                       [stat0.shape] if isinstance(stat0, np.ndarray) else
+                       [s.shape for s in stat0])
+
+        def pack(Z):
+            parts = [z.ravel() for z in Z["z"]]
+            st = Z["stat"]
+            if st is not None:
+                parts += [st.ravel()] if isinstance(st, np.ndarray) else [s.ravel() for s in st]
+            parts.append(np.asarray(Z["prev"], float).ravel())
+            return np.concatenate(parts)
+
+        def unpack(x):
+            x = np.asarray(x, float)
+            Z, off = {"z": []}, 0
+            for s in zsizes:
+                Z["z"].append(x[off:off + s][None])
+                off += s
+            stats = []
+            for shp in stat_shapes:
+                size = int(np.prod(shp))
+                stats.append(x[off:off + size].reshape(shp))
+                off += size
+            Z["stat"] = (None if stat0 is None else stats[0]
+                         if isinstance(stat0, np.ndarray) else stats)
+            Z["prev"] = np.array([int(round(x[off]))])
+            return Z
+
+        def split(uin):
+            uin = np.asarray(uin, float).reshape(-1)
+            return uin[None, :p], uin[None, p:]
+
+        def updfcn(t, x, uin, params):
+            Z = unpack(x)
+            y, u = split(uin)
+            xh = self.batch_correct(Z, y)
+            return pack(self.batch_advance(Z, xh, y, u))
+
+        def outfcn(t, x, uin, params):
+            Z = unpack(x)
+            y, _ = split(uin)
+            out, pend = self._correct(Z, y)
+            return np.concatenate([out[0], pend["g"][0], [float(pend["alarm"][0])],
+                                   [float(pend["prev"][0])]])
+
+        nx = pack(proto).size
+        return ct.nlsys(updfcn, outfcn, dt=self.dt, name=name or self.name,
+                        inputs=[f"y[{k}]" for k in range(p)] + [f"u[{j}]" for j in range(m)],
+                        outputs=[f"xhat[{i}]" for i in range(n)]
+                        + [f"fhat[{k}]" for k in range(p)] + [f"g[{i}]" for i in range(h)]
+                        + ["alarm", "isolated"],
+                        states=nx)
+
+    def __getstate__(self):
+        # the caches (whiteners, calibrations) are rebuilt on demand, not pickled
+        state = dict(self.__dict__)
+        state["_cache"] = {}
+        return state
+
+
+def design_uio_bank(sys, Fs_list=None, Dd=None, *, region=None, **options):
+    """Design a bank of certified UIOs, one per sensor-fault hypothesis.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Discrete-time plant (17).
+    Fs_list : list of array_like, optional
+        Hypotheses (p x q_i each); default one per sensor.
+    Dd : array_like, optional
+        Disturbance matrix (bounded by gamma in every member, as in :func:`design_uio`).
+    region : Disk, optional
+        Pole region of every member.
+    **options
+        Passed to :func:`sftc.design_uio` (``gamma``, ``backend``, ``solver``, ``margin``,
+        ``max_iters``, ``time_limit``, ...).
+
+    Returns
+    -------
+    UIOBank
+        Every member certified; ``bank.report`` is the :func:`isolability` diagnosis (a
+        ``UserWarning`` says so when the hypotheses are not isolable).
+
+    Raises
+    ------
+    UIOExistenceError, InfeasibleDesignError
+        A member cannot be certified: the message names the hypothesis and carries the
+        design's diagnosis and the isolability report.
+    ValueError, TypeError
+        Bad hypotheses (q_i > p, wrong rows, rank deficient) or arguments.
+
+    Examples
+    --------
+    >>> import control as ct, sftc
+    >>> A = [[1, 0.001, 0], [0, 0.9998, 0.0005], [0, -0.2911, 0.2311]]
+    >>> sys = ct.ss(A, [[0.02], [0], [0]], [[1, 0, 0]] * 3, 0, dt=1e-3)
+    >>> bank = sftc.design_uio_bank(sys, region=sftc.Disk(0.5, 0.45))
+    >>> [m.certificate.ok for m in bank.members], bank.report.isolable
+    ([True, True, True], True)
+    """
+    import warnings
+
+    from .design import design_uio
+
+    sys = check_sys(sys)
+    hyps = check_hypotheses(Fs_list, sys.noutputs)
+    report = isolability(sys, hyps, Dd)
+    members = []
+    for i, Fs in enumerate(hyps):
+        try:
+            members.append(design_uio(sys, Fs, Dd, region=region, **options))
+        except UIOExistenceError as exc:
+            raise UIOExistenceError(
+                f"bank member {i} (Fs_list[{i}] = {_fmt(Fs.ravel())}) cannot be "
+                f"certified: {exc}\n{report}", report=exc.report) from exc
+        except InfeasibleDesignError as exc:
+            err = InfeasibleDesignError(
+                f"bank member {i} (Fs_list[{i}] = {_fmt(Fs.ravel())}) cannot be "
+                f"certified: {exc}\n{report}", solver=exc.solver, status=exc.status,
+                checks=exc.checks, best_margin=exc.best_margin)
+            raise err from exc
+        except UIODesignError:  # pragma: no cover - every subclass is handled above
+            raise
+        members[-1].name = f"uio[{i}]"
+    if not report.isolable:
+        warnings.warn("design_uio_bank: the hypotheses are not isolable for constant "
+                      f"faults: {report.advice}", UserWarning, stacklevel=2)
+    return UIOBank(members, hyps, report)
