@@ -22,6 +22,14 @@ from .isolation import IsolationResult, check_hypotheses, decide, isolability
 __all__ = ["design_uio_bank", "UIOBank"]
 
 
+def _array_key(a):
+    """A cache key for an array argument: its shape and bytes (None stays None)."""
+    if a is None:
+        return None
+    a = np.asarray(a, float)
+    return a.shape, a.tobytes()
+
+
 def _fmt(v):
     return np.array2string(np.asarray(v), precision=4, suppress_small=True)
 
@@ -283,8 +291,7 @@ class UIOBank:
     def _joint(self, noise_cov, disturbance_cov=None):
         """(joint residual covariance, members' whiteners), cached per covariance."""
         R = rt.check_noise_cov(noise_cov, self.noutputs)
-        key = ("W", R.tobytes(), None if disturbance_cov is None
-               else np.asarray(disturbance_cov, float).tobytes())
+        key = ("W", _array_key(R), _array_key(disturbance_cov))
         if key not in self._cache:
             S = rt.residual_covariance(self, R, disturbance_cov)
             p = self.noutputs
@@ -339,7 +346,7 @@ class UIOBank:
             note = (f"{test} thresholds from the documented approximation at "
                     f"alpha/h = {false_alarm / h:.3g} per member (Bonferroni)")
             if test == "chi2" and mode == "auto" and correction == "exact":
-                key = ("exact", false_alarm, S.tobytes())
+                key = ("exact", false_alarm, _array_key(S))
                 if key not in self._cache:
                     self._cache[key] = rt.exact_chi2_factor(S, Ws, thr, false_alarm)
                 c = self._cache[key]
@@ -348,8 +355,11 @@ class UIOBank:
                         f"scaled by {c:.4g} so that the bank's rate under the joint "
                         f"Gaussian law of the residuals is {false_alarm:g}")
             elif mode == "calibrate" or (test != "chi2" and mode == "auto"):
+                # everything the calibration depends on: the test, its options, the
+                # rate and both covariances (the residuals' law)
                 key = ("cal", test, false_alarm, tuple(sorted(opts.items())),
-                       rt.check_noise_cov(noise_cov, self.noutputs).tobytes())
+                       _array_key(rt.check_noise_cov(noise_cov, self.noutputs)),
+                       _array_key(disturbance_cov))
                 if key not in self._cache:
                     self._cache[key] = rt.calibrate(self, noise_cov, false_alarm, test,
                                                     shift=shift, window=window,

@@ -313,3 +313,29 @@ def test_threshold_modes(bank):
         bank.detector(R, 1e-2, "chi2", threshold=[1.0, -1.0, 1.0])
     with pytest.raises(ValueError, match="correction must be one of 'exact', 'bonferroni'"):
         bank.detector(R, 1e-2, "chi2", correction="sidak")
+
+
+@pytest.mark.parametrize("test", ["cusum", "glr"])
+def test_detector_cache_is_keyed_on_the_disturbance_covariance(test):
+    # a calibrated threshold depends on the residuals' law, the disturbance's included:
+    # asked without and then with a disturbance covariance (and in the other order), the
+    # bank must give what a fresh bank gives for each, not the first answer again
+    sys = ct.ss([[0.5]], [[1.0]], [[1.0]] * 3, 0, dt=0.1)
+    design = dict(Dd=[[1.0]], region=sftc.Disk(0.0, 0.3))
+    R, Q = 0.01, [[0.5]]
+    kw = dict(threshold="calibrate")
+
+    def fresh(**more):
+        det, _, _ = sftc.design_uio_bank(sys, **design).detector(R, 1e-2, test, **kw, **more)
+        return det.thresholds
+
+    want_free, want_dist = fresh(), fresh(disturbance_cov=Q)
+    # the disturbance moves the calibrated thresholds beyond the calibration's own
+    # spread (same seed, so each is deterministic): the check below can fail
+    assert np.abs(want_dist - want_free).max() > 0.05 * want_free.max()
+    for first, second in ((None, Q), (Q, None)):
+        bank = sftc.design_uio_bank(sys, **design)
+        bank.detector(R, 1e-2, test, disturbance_cov=first, **kw)
+        det, _, _ = bank.detector(R, 1e-2, test, disturbance_cov=second, **kw)
+        want = want_dist if second is not None else want_free
+        np.testing.assert_array_equal(det.thresholds, want)

@@ -236,6 +236,8 @@ class CvxpyBackend:
         key = spec.key() + (id(spec.data),)
         if key not in self._cache:
             self._cache[key] = self._build(spec)
+            # the entry holds the data it was built from, so that its id stays unique
+            self._cache[key]["data"] = spec.data
         built = self._cache[key]
         par = built["par"]
         par["center"].value = float(center)
