@@ -10,16 +10,44 @@ hypotheses can be told apart at all, is :func:`sftc.isolability`
 """
 
 
+from typing import NamedTuple
+
 import numpy as np
 
 from . import residual_tests as rt
-from ._validate import as_matrix, check_choice
+from ._validate import as_matrix, as_vector, check_choice
 from .descriptor import check_sys
 from .exceptions import InfeasibleDesignError, NotFittedError, UIODesignError, \
     UIOExistenceError
 from .isolation import IsolationResult, check_hypotheses, decide, isolability
 
-__all__ = ["design_uio_bank", "UIOBank"]
+__all__ = ["design_uio_bank", "UIOBank", "BankEstimate"]
+
+
+class BankEstimate(NamedTuple):
+    """The bank's estimate and decision at one sample (:meth:`UIOBank.correct`)."""
+
+    xhat: np.ndarray
+    shat: np.ndarray
+    r: np.ndarray
+    g: np.ndarray
+    alarm: bool
+    isolated: int
+
+
+def _measurement(y, p):
+    """``y`` as a finite float vector of length p, else an error naming it."""
+    try:
+        y = np.asarray(y, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise TypeError(f"y must be a real vector of length {p} (measurements); found "
+                        f"{type(y).__name__}") from None
+    if y.shape != (p,):
+        raise ValueError(f"y must be a vector of length {p} (measurements); found "
+                         f"length {y.size}")
+    if not np.isfinite(y).all():
+        raise ValueError(f"y must be finite; found {y[~np.isfinite(y)][0]}")
+    return y
 
 
 def _array_key(a):
@@ -483,6 +511,100 @@ class UIOBank:
         self.detector_, self.calibration_, self.note_ = self.detector(
             noise_cov, false_alarm, test, **options)
         return self
+
+    # real time --------------------------------------------------------------------
+    def reset(self, initial_state=None):
+        """Start the real-time interface (:meth:`correct` / :meth:`predict`) of one run.
+
+        ``initial_state``: the plant state estimate (n,) the members start from, with
+        zero fault, at the first measurement (``z_0 = [x_0; 0] - H y_0`` in each member,
+        as the simulator's ``observer_initial="exact"``); default every member's
+        ``z_0 = 0``. The test's statistics start from zero. Needs :meth:`configure`.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> bank = sftc.design_uio_bank(ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1),
+        ...                             region=sftc.Disk(0.0, 0.5)).configure(0.01)
+        >>> bank.reset([1.0])
+        >>> bank.correct([1.0, 1.0, 1.0]).xhat
+        array([1.])
+        """
+        self._need_detector()
+        x0 = None if initial_state is None else as_vector("initial_state", initial_state,
+                                                          self.nplant)
+        self._rt = {"Z": None, "x0": x0, "y": None}
+
+    def correct(self, y):
+        """Detection and isolation at sample k from ``y_k`` alone (the first half of a
+        step, as :meth:`sftc.UnknownInputObserver.correct`).
+
+        Every member's estimate (19), the test statistics and the decision at k; the
+        members are advanced by :meth:`predict` once ``u_k`` is known.
+
+        Returns
+        -------
+        BankEstimate
+            ``xhat`` (n,): the isolated member's state estimate (the members' mean while
+            none is isolated); ``shat`` (p,): the isolated hypothesis' fault estimate in
+            sensor coordinates ``F_{s,j} shat_j`` (zero while none is isolated); ``r``
+            (h, p): the members' residuals ``y - C xhat_i``; ``g`` (h,): their test
+            statistics; ``alarm`` (bool) and ``isolated`` (int, -1 for none).
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0]] * 3, 0, dt=0.1)
+        >>> bank = sftc.design_uio_bank(sys, region=sftc.Disk(0.0, 0.5)).configure(0.01)
+        >>> bank.reset([0.0])
+        >>> x = 0.0
+        >>> for k in range(30):
+        ...     est = bank.correct([x + 1.0, x, x])       # a bias of 1.0 on sensor 0
+        ...     u = -0.5 * est.xhat                       # control on the estimate at k
+        ...     bank.predict(u)
+        ...     x = 0.9 * x + float(u[0])
+        >>> bool(est.alarm), int(est.isolated), est.shat.round(3)
+        (True, 0, array([1., 0., 0.]))
+        """
+        rt_state = getattr(self, "_rt", None)
+        if rt_state is None:
+            raise RuntimeError("the real-time interface is not started: call "
+                               "bank.reset() (after bank.configure(...)) first")
+        p = self.noutputs
+        y = _measurement(y, p)
+        Z = rt_state["Z"]
+        if Z is None:  # the first sample: the members' start, as batch_start
+            if rt_state["x0"] is None:
+                Z = {"z": [np.zeros((1, m.nstates)) for m in self.members],
+                     "stat": self.detector_.start(1), "prev": np.full(1, -1)}
+            else:
+                Z = self.batch_start(1, np.concatenate([rt_state["x0"], np.zeros(p)])[None],
+                                     y[None])
+        out, pend = self._correct(Z, y[None])
+        Z["pending"] = pend
+        rt_state["Z"], rt_state["y"] = Z, y
+        n = self.nplant
+        r = np.stack([y - x[0] @ m.descriptor.C.T for m, x in zip(self.members, pend["xb"])])
+        return BankEstimate(out[0, :n], out[0, n:], r, pend["g"][0], bool(pend["alarm"][0]),
+                            int(pend["prev"][0]))
+
+    def predict(self, u=None):
+        """Advance every member to k+1 with ``u_k`` and commit the test's state (the second
+        half of a step, after :meth:`correct`).
+
+        Raises
+        ------
+        RuntimeError
+            Without a :meth:`correct` since the last ``predict`` or ``reset``.
+        """
+        rt_state = getattr(self, "_rt", None)
+        if rt_state is None or rt_state["Z"] is None or "pending" not in rt_state["Z"]:
+            raise RuntimeError("predict(u) advances from the measurement of the last "
+                               "correct(y); call correct(y) first")
+        m = self.ncontrols
+        u = np.zeros(0) if u is None and m == 0 else as_vector("u", u, m)
+        rt_state["Z"] = self.batch_advance(rt_state["Z"], None, rt_state["y"][None],
+                                           u[None])
 
     def _need_detector(self):
         if self.detector_ is None:

@@ -15,15 +15,36 @@ Objects are normally returned by :func:`sftc.design_uio` (certified) or
 :func:`sftc.observer_from_gain` (certificate computed, possibly failing, with a warning).
 """
 
+from typing import NamedTuple
+
 import numpy as np
+
+from . import _kernels
+from ._validate import as_matrix, as_vector, check_choice, check_name
+from .descriptor import DescriptorSystem
 
 _F64 = np.dtype(float)
 
-from . import _kernels
-from .descriptor import DescriptorSystem
-from ._validate import as_matrix, as_vector, check_choice, check_name
+__all__ = ["UnknownInputObserver", "LipschitzUIO", "Estimate"]
 
-__all__ = ["UnknownInputObserver", "LipschitzUIO"]
+
+class Estimate(NamedTuple):
+    """The observer's estimate at one sample, from :meth:`UnknownInputObserver.correct`.
+
+    Attributes
+    ----------
+    xhat : ndarray, shape (n,)
+        The plant state estimate.
+    shat : ndarray, shape (q,)
+        The sensor fault estimate.
+    r : ndarray, shape (p,)
+        The residual: ``y - C xhat`` (``residual="fault"``, what the switch (56) tests)
+        or (55) ``y - C xhat - Fs shat`` (``residual="paper"``).
+    """
+
+    xhat: np.ndarray
+    shat: np.ndarray
+    r: np.ndarray
 
 
 def _hold_nonfinite(outputs, p, nan_policy):
@@ -355,6 +376,7 @@ class UnknownInputObserver:
         else:
             self.z = as_vector("initial_state", initial_state, self.nstates).copy()
         self._last_y = None
+        self._pending = None
         self._prepare_step()
 
     def _prepare_step(self):
@@ -451,18 +473,96 @@ class UnknownInputObserver:
                 if self.nan_policy == "hold":  # a copy: a loop may refill its buffer
                     self._last_y = y.copy()
                 xhat, self.z = out[:nz], out[nz:]
+                self._pending = None
                 self._advance_extra(xhat, u)
                 return xhat
         y = self._check_y(y)
         u = self._check_u(u)
         y_eff = y - self.descriptor.D @ u if self._hasD else y
         xhat = self.z + self.H @ y_eff  # (19), second line
+        self._advance(xhat, y_eff, u)
+        return xhat
+
+    def _advance(self, xhat, y_eff, u):
         # (19), first line, with F z = Sigma A z - L1 (C z) as in batch_advance
         z = self.z
         self.z = ((self.SA @ z - self.L1 @ (self.descriptor.C @ z)) + self.SB @ u
                   + self.L @ y_eff)
+        self._pending = None
         self._advance_extra(xhat, u)
-        return xhat
+
+    def correct(self, y, residual="fault"):
+        """The estimate at sample k from ``y_k`` alone: the first half of :meth:`step`.
+
+        In a real loop the control ``u_k`` is computed *from* the estimate at k, so it is
+        not known when ``y_k`` arrives: call ``correct(y_k)``, compute ``u_k`` from the
+        estimate, then :meth:`predict` ``(u_k)``. The two in order give the numbers of
+        ``step(y_k, u_k)`` (to rounding).
+
+        Parameters
+        ----------
+        y : array_like
+            Measurement ``y_k`` (length p); ``nan_policy`` applies as in :meth:`step`.
+        residual : {"fault", "paper"}
+            Which residual ``r`` to return (see :class:`Estimate`).
+
+        Returns
+        -------
+        Estimate
+            ``(xhat, shat, r)`` at sample k, (19) second line and (55).
+
+        Raises
+        ------
+        ValueError
+            For a model with a feedthrough D from u (``y_k - D u_k`` needs ``u_k``: use
+            :meth:`step`), or a bad measurement.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
+        >>> obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.5))
+        >>> est = obs.correct([1.0, 0.8])        # x = 0.8, a fault of 0.2 on sensor 0
+        >>> u = 1.0 - 0.5 * est.xhat             # a control law on the estimate at k
+        >>> obs.predict(u)                       # then advance with u_k
+        >>> x1 = 0.9 * 0.8 + float(u[0])         # the plant's next state
+        >>> obs.correct([x1 + 0.2, x1]).shat.round(6), est.r.shape
+        (array([0.2]), (2,))
+        """
+        if self._hasD:
+            raise ValueError("correct(y) needs a model without feedthrough from u (D = 0): "
+                             "the estimate at k uses y_k - D u_k; use step(y, u)")
+        Cr = self._residual_C(residual)
+        y = self._check_y(y)
+        xhat = self.z + self.H @ y  # (19), second line
+        self._pending = (xhat, y)
+        n = self.nplant
+        return Estimate(xhat[:n].copy(), xhat[n:].copy(), y - Cr @ xhat)
+
+    def predict(self, u=None):
+        """Advance to sample k+1 with the known input ``u_k``: the second half of
+        :meth:`step`, (19) first line, from the ``y_k`` of the last :meth:`correct`.
+
+        Raises
+        ------
+        RuntimeError
+            Without a :meth:`correct` since the last ``predict``, ``step`` or ``reset``.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np, sftc
+        >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
+        >>> obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.5))
+        >>> obs.predict([0.0])
+        Traceback (most recent call last):
+        ...
+        RuntimeError: predict(u) advances from the measurement of the last correct(y); call correct(y) first
+        """
+        if self._pending is None:
+            raise RuntimeError("predict(u) advances from the measurement of the last "
+                               "correct(y); call correct(y) first")
+        xhat, y = self._pending
+        self._advance(xhat, y, self._check_u(u))
 
     def _advance_extra(self, xhat, u):
         """What a subclass adds to ``z_{k+1}`` in :meth:`step` (nothing: (19) is linear)."""

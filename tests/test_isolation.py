@@ -1,5 +1,7 @@
 """Isolability diagnosis, the UIO bank, its decisions and its closed loop (issue 11)."""
 
+import copy
+
 import control as ct
 import numpy as np
 import pytest
@@ -339,3 +341,47 @@ def test_detector_cache_is_keyed_on_the_disturbance_covariance(test):
         det, _, _ = bank.detector(R, 1e-2, test, disturbance_cov=second, **kw)
         want = want_dist if second is not None else want_free
         np.testing.assert_array_equal(det.thresholds, want)
+
+
+@pytest.mark.parametrize("test", ["chi2", "cusum"])
+def test_bank_correct_predict_is_isolate_online(bank, test):
+    # the real-time split, sample by sample, decides what isolate decides on the record
+    bank = copy.deepcopy(bank)  # configured here: not the module's shared bank
+    rng = np.random.default_rng(4)
+    T = 1500
+    y, u = noisy_record(rng, T, fault=12 * SIGMA, sensor=1, onset=600)
+    opts = {} if test == "chi2" else {"threshold": [60.0, 60.0, 60.0]}
+    offline = bank.isolate(y, u, noise_cov=SIGMA ** 2, false_alarm=1e-3, test=test, **opts)
+    bank.configure(SIGMA ** 2, 1e-3, test, **opts)
+    bank.reset()
+    alarm, iso, g = np.zeros(T, bool), np.full(T, -1), np.zeros((3, T))
+    for k in range(T):
+        est = bank.correct(y[:, k])
+        alarm[k], iso[k], g[:, k] = est.alarm, est.isolated, est.g
+        bank.predict(u[:, k])
+    np.testing.assert_allclose(g, offline.statistics, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(alarm, offline.alarm)
+    np.testing.assert_array_equal(iso, offline.isolated)
+    assert np.mean(iso[700:] == 1) > 0.9  # and it isolates the faulty sensor
+    assert est.r.shape == (3, 3) and est.shat.shape == (3,)
+
+
+def test_bank_real_time_refuses_misuse(bank):
+    fresh, bank = copy.deepcopy(bank), copy.deepcopy(bank)
+    with pytest.raises(sftc.NotFittedError, match="configure"):
+        fresh.reset()
+    with pytest.raises(RuntimeError, match=r"call bank.reset\(\)"):
+        fresh.correct(np.zeros(3))
+    bank.configure(SIGMA ** 2, 1e-3)
+    bank.reset()
+    with pytest.raises(RuntimeError, match=r"call correct\(y\) first"):
+        bank.predict([0.0])
+    with pytest.raises(ValueError, match="y must be a vector of length 3"):
+        bank.correct([0.0, 0.0])
+    with pytest.raises(ValueError, match="y must be finite; found nan"):
+        bank.correct([0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match=r"initial_state must have length 3"):
+        bank.reset([0.0])
+    bank.correct(np.zeros(3))
+    with pytest.raises(ValueError, match="u must have length 1"):
+        bank.predict([0.0, 0.0])

@@ -202,3 +202,82 @@ def test_nan_policy_is_an_option_of_design_estimate_and_observer_from_gain():
     with pytest.raises(ValueError, match=r"inputs must have finite entries; found nan at "
                                          r"index \(0, 2\)$"):
         obs.estimate(held, [[0, 0, np.nan, 0, 0, 0]])
+
+
+def _loop_on_the_estimate(obs, sys, split, T=400, seed=3):
+    """A loop whose control u_k = K (r_k - xhat_k) uses the estimate at k: with the split
+    (correct, the control, predict) or with step after the control is known."""
+    rng = np.random.default_rng(seed)
+    A, B, C = (np.asarray(M, float) for M in (sys.A, sys.B, sys.C))
+    Fs = np.asarray(obs.Fs)
+    x = np.array([0.1, 0.0, 0.0])[:A.shape[0]]
+    ref = 0.5 * np.sign(np.sin(np.arange(T) * 0.02))
+    s = np.where(np.arange(T) > 150, 0.3, 0.0)
+    obs.reset()
+    xs, ests = [], []
+    for k in range(T):
+        y = C @ x + Fs[:, 0] * s[k] + 1e-3 * rng.standard_normal(C.shape[0])
+        if split:
+            est = obs.correct(y)
+            xhat = est.xhat
+        else:  # the same control from a probe copy of the estimate, then step
+            xhat = (obs.z + obs.H @ y)[:obs.nplant]
+        u = np.array([0.8 * (ref[k] - xhat[0])])
+        if split:
+            obs.predict(u)
+            ests.append(np.concatenate([est.xhat, est.shat]))
+        else:
+            ests.append(obs.step(y, u))
+        xs.append(x)
+        x = A @ x + B @ u
+    return np.array(xs), np.array(ests)
+
+
+@pytest.mark.parametrize("backend", ["step", "lipschitz"])
+def test_correct_then_predict_is_step(backend, two_sensor_sys):
+    if backend == "lipschitz":
+        sys = ct.ss([[1.0, 0.01], [-0.02, 0.995]], [[0.0], [0.01]], [[1.0, 0.0]] * 2, 0,
+                    dt=0.01)
+        phi = lambda x, u: np.array([0.0, 0.008 * np.sin(x[0])])
+        obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], lipschitz=0.008, nonlinearity=phi,
+                              region=sftc.Disk(0.5, 0.45))
+    else:
+        sys = two_sensor_sys
+        obs = sftc.design_uio(sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD, region=sftc.Disk(0.5, 0.45))
+    xs_split, est_split = _loop_on_the_estimate(obs, sys, split=True)
+    xs_step, est_step = _loop_on_the_estimate(obs, sys, split=False)
+    # same arithmetic in another order: rounding only (the compiled step may fuse it)
+    scale = np.abs(est_step).max()
+    np.testing.assert_allclose(est_split, est_step, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(xs_split, xs_step, rtol=0, atol=1e-12 * np.abs(xs_step).max())
+    # and the loop closed on the estimate works: the fault estimate converges to 0.3
+    assert abs(est_split[-1, -1] - 0.3) < 0.02
+
+
+def test_correct_returns_the_residuals_and_refuses_misuse(obs):
+    y = np.array([0.3, 0.1])
+    obs.reset()
+    xbar = obs.z + obs.H @ y
+    est = obs.correct(y)
+    C = np.asarray(obs.plant_C)
+    np.testing.assert_allclose(est.r, y - C @ est.xhat, rtol=0, atol=1e-15)
+    paper = obs.correct(y, residual="paper")
+    np.testing.assert_allclose(paper.r, y - obs.descriptor.C @ xbar, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.concatenate([est.xhat, est.shat]), xbar, rtol=0, atol=0)
+    obs.predict([0.0])
+    with pytest.raises(RuntimeError, match=r"call correct\(y\) first"):
+        obs.predict([0.0])
+    obs.step(y, [0.0])  # step advances itself: nothing is pending after it
+    with pytest.raises(RuntimeError, match=r"call correct\(y\) first"):
+        obs.predict([0.0])
+    with pytest.raises(ValueError, match="residual must be one of 'paper', 'fault'"):
+        obs.correct(y, residual="both")
+    with pytest.raises(ValueError, match="y must be a vector of length 2"):
+        obs.correct([1.0])
+    obs.correct(y)
+    with pytest.raises(ValueError, match="u must have length 1; found length 2"):
+        obs.predict([0.0, 1.0])
+    D = ct.ss([[0.8, 0.0], [0.1, 0.7]], [[1.0], [0.5]], np.eye(2), [[0.3], [-0.2]], dt=0.1)
+    with_d = sftc.design_uio(D, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.6))
+    with pytest.raises(ValueError, match=r"feedthrough from u \(D = 0\).*use step\(y, u\)"):
+        with_d.correct([1.0, 0.0])
