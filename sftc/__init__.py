@@ -71,6 +71,7 @@ _LAZY = {
     "UIOBank": "sftc.bank",
     "IsolationResult": "sftc.isolation",
     "residual_covariance": "sftc.residual_tests",
+    "residual_threshold": "sftc.residual_tests",
     "ftc_interconnect": "sftc.interconnect",
     "with_sensor_faults": "sftc.interconnect",
     "Campaign": "sftc.campaign",

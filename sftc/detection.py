@@ -15,12 +15,15 @@ Two residuals are offered:
 
 The compensation (56) is :math:`y_{c,k} = y_k - F_s\\hat s_k`, switched on while
 :math:`\\|r_k\\|_\\infty > k` (the paper's threshold logic "0 if :math:`|r_k| \\le k`,
-1 otherwise").
+1 otherwise"). Departure from the paper: the switch may keep compensation on for
+``hold`` samples after the last alarm (a switch with memory), so that a fault whose
+residual hovers about the threshold is compensated all the time, not in flickers. The
+threshold for a stated false-alarm rate is :func:`sftc.residual_threshold`.
 """
 
 import numpy as np
 
-from ._validate import as_matrix, check_choice, check_name, positive_scalar
+from ._validate import as_int, as_matrix, check_choice, check_name, positive_scalar
 
 __all__ = ["SensorFaultCompensator"]
 
@@ -42,6 +45,9 @@ class SensorFaultCompensator:
     enabled : bool
         False turns compensation off (the "without SFTC" loop; residual and alarm are
         still computed).
+    hold : int
+        Samples that compensation stays on after the last alarm (default 0: on exactly
+        while the alarm is, as in (56)); see :meth:`switch`.
 
     See Also
     --------
@@ -63,7 +69,7 @@ class SensorFaultCompensator:
     array([[1., 1.]])
     """
 
-    def __init__(self, Fs, C, threshold, residual="fault", enabled=True, D=None):
+    def __init__(self, Fs, C, threshold, residual="fault", enabled=True, D=None, hold=0):
         self.Fs = as_matrix("Fs", Fs)
         p, q = self.Fs.shape
         self.C = as_matrix("C", C, (p, None))
@@ -71,6 +77,7 @@ class SensorFaultCompensator:
         self.threshold = positive_scalar("threshold", threshold, allow_zero=True)
         self.residual_kind = check_choice("residual", residual, ("fault", "paper"))
         self.enabled = bool(enabled)
+        self.hold = as_int("hold", hold, minimum=0)
         self.n = self.C.shape[1]
         self.Cbar = np.hstack([self.C, self.Fs])
 
@@ -104,8 +111,34 @@ class SensorFaultCompensator:
         """
         return np.max(np.abs(r), axis=1) > self.threshold
 
+    def switch(self, alarm, left=None):
+        """Compensation on or off per run, with the memory of ``hold``.
+
+        ``alarm`` (N,) bool is this sample's; ``left`` (N,) int the samples of hold left
+        from the previous one (None at the start). Returns ``(on, left)``: on where the
+        alarm is or hold is left, and the hold left for the next sample (``hold`` after
+        an alarm, counting down otherwise).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> comp = SensorFaultCompensator(Fs=[[1.0]], C=[[1.0]], threshold=0.1, hold=2)
+        >>> left, ons = None, []
+        >>> for a in [False, True, False, False, False, True, False]:
+        ...     on, left = comp.switch(np.array([a]), left)
+        ...     ons.append(bool(on[0]))
+        >>> ons
+        [False, True, True, True, False, True, True]
+        """
+        alarm = np.asarray(alarm, bool)
+        if left is None:
+            left = np.zeros(alarm.shape, int)
+        on = alarm | (left > 0)
+        return on, np.where(alarm, self.hold, np.maximum(left - 1, 0))
+
     def to_iosystem(self, name="compensator", dt=True):
-        """The switch (56) as a static python-control system.
+        """The switch (56) as a python-control system (static; with ``hold > 0`` one
+        state, ``hold_left``, the samples of hold left after the last alarm).
 
         Inputs ``y[k]`` (p), ``xhat[i]`` (n) and ``shat[j]`` (q): the measurements and
         the outputs of the observer's :meth:`~sftc.UnknownInputObserver.to_iosystem`
@@ -129,17 +162,31 @@ class SensorFaultCompensator:
         p, nb = self.C.shape[0], self.Cbar.shape[1]
         n, q = self.n, nb - self.n
 
-        def outfcn(t, x, uin, params):
+        def alarm_of(uin):
             uin = np.asarray(uin, dtype=float)
             y, xhat = uin[None, :p], uin[None, p:]
-            alarm = self.alarm(self.residual(y, xhat))
-            yc = self.compensate(y, xhat, alarm)
+            return y, xhat, self.alarm(self.residual(y, xhat))
+
+        def outfcn(t, x, uin, params):
+            y, xhat, alarm = alarm_of(uin)
+            on = alarm if not self.hold else alarm | (np.asarray(x)[:1] > 0.5)
+            yc = self.compensate(y, xhat, on)
             return np.concatenate([yc[0], alarm.astype(float)])
 
-        return ct.nlsys(None, outfcn, dt=dt, name=name,
-                        inputs=[f"y[{k}]" for k in range(p)] + [f"xhat[{i}]" for i in range(n)]
-                        + [f"shat[{j}]" for j in range(q)],
-                        outputs=[f"yc[{k}]" for k in range(p)] + ["alarm"])
+        def updfcn(t, x, uin, params):  # the hold left (hold > 0 only)
+            alarm = alarm_of(uin)[2]
+            return np.array([float(self.hold) if alarm[0] else max(float(x[0]) - 1.0, 0.0)])
+
+        io = dict(dt=dt, name=name,
+                  inputs=[f"y[{k}]" for k in range(p)] + [f"xhat[{i}]" for i in range(n)]
+                  + [f"shat[{j}]" for j in range(q)],
+                  outputs=[f"yc[{k}]" for k in range(p)] + ["alarm"])
+        if self.hold:
+            if dt is None or dt == 0:
+                raise ValueError("a compensator with hold > 0 has a state: dt must be "
+                                 f"discrete (True or a sampling time); found dt={dt!r}")
+            return ct.nlsys(updfcn, outfcn, states=["hold_left"], **io)
+        return ct.nlsys(None, outfcn, **io)
 
     def compensate(self, y, xhat, alarm):
         """Eq (56): ``y - Fs shat`` where the alarm is on (and compensation enabled).

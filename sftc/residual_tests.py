@@ -66,13 +66,110 @@ import numpy as np
 
 from ._validate import as_int, as_matrix, check_choice, check_covariance, positive_scalar
 
-__all__ = ["residual_covariance", "residual_model", "Detector", "Calibration",
+__all__ = ["residual_covariance", "residual_threshold", "residual_model", "Detector", "Calibration",
            "calibrate", "chi2_threshold", "cusum_threshold", "glr_threshold", "TESTS",
            "check_false_alarm", "check_noise_cov", "roc", "glr_exceedance"]
 
 TESTS = ("chi2", "cusum", "glr", "fixed")
 CUSUM_CAP = 3.0
 _EXACT_DRAWS = 200_000
+
+
+def residual_threshold(observer, noise_cov, false_alarm, *, disturbance_cov=None,
+                       residual="fault"):
+    r"""The threshold k of the switch (56) for a stated false-alarm rate per sample.
+
+    The switch alarms when :math:`\|r_k\|_\infty = \max_i |r_{k,i}| > k`. On a
+    fault-free run with white measurement noise (and disturbance) the residual is
+    stationary Gaussian with the exact covariance S of :func:`residual_covariance` (of
+    *this* residual), and k solves
+
+    .. math::
+
+        P\bigl(\max_i |r_i| > k\bigr) = \alpha, \qquad r \sim N(0, S),
+
+    so that the alarm is on at a rate alpha per sample (the samples are correlated in
+    time, so alarms come in runs; ``hold=`` of the switch keeps compensation on through
+    the gaps of a real fault's alarms).
+
+    Parameters
+    ----------
+    observer : UnknownInputObserver
+        A linear observer (19).
+    noise_cov : array_like
+        Covariance R of the white measurement noise (p x p; a scalar or vector means
+        diagonal).
+    false_alarm : float
+        The rate alpha in (0, 1).
+    disturbance_cov : array_like, optional
+        Covariance of a white disturbance through the observer's ``Dd``.
+    residual : {"fault", "paper"}
+        The residual the switch tests (:mod:`sftc.detection`; default the switch's).
+
+    Returns
+    -------
+    float
+        k, in the units of y (one level for every channel: the switch compares the
+        largest ``|r_i|`` with it).
+
+    Notes
+    -----
+    One channel: :math:`k = \sigma\,\Phi^{-1}(1 - \alpha/2)`. Several: the box
+    probability :math:`P(|r_i| \le k\ \forall i)` of the correlated Gaussian, by
+    scipy's multivariate normal CDF (quasi Monte Carlo, fixed seed, absolute error
+    below :math:`10^{-3}\alpha`), solved for k between the one-channel and the union
+    (Bonferroni) bounds. A singular correlation (channels that are copies of each
+    other) is evaluated by :math:`2^{21}` draws of the exact law, fixed seed. Channels
+    whose residual variance is zero never alarm and are left out.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, sftc
+    >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
+    >>> obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.5))
+    >>> k = sftc.residual_threshold(obs, noise_cov=1e-4, false_alarm=1e-3)
+    >>> S = sftc.residual_covariance(obs, 1e-4, residual="fault")
+    >>> bool(np.sqrt(S.diagonal().max()) * 3.29 < k < np.sqrt(S.diagonal().sum()) * 3.5)
+    True
+    """
+    if getattr(observer, "members", None) is not None:
+        raise TypeError("residual_threshold sets the switch (56) of one observer; a bank "
+                        "sets its test's thresholds itself (UIOBank.configure)")
+    alpha = check_false_alarm(false_alarm)
+    S = residual_covariance(observer, noise_cov, disturbance_cov, residual=residual)
+    return _box_quantile(S, alpha)
+
+
+def _box_quantile(S, alpha, seed=0):
+    """k with P(max_i |r_i| > k) = alpha for r ~ N(0, S) (see residual_threshold)."""
+    from scipy import optimize, stats
+
+    sd = np.sqrt(np.clip(np.diag(S), 0.0, None))
+    keep = sd > 1e-12 * max(sd.max(), 1e-300)
+    if not keep.any():
+        raise ValueError("the residual has zero variance on every channel: no threshold "
+                         "makes it alarm at a rate")
+    S, sd = S[np.ix_(keep, keep)], sd[keep]
+    p = sd.size
+    one = stats.norm.isf(alpha / 2)
+    if p == 1:
+        return float(sd[0] * one)
+    lo, hi = sd.max() * one, sd.max() * stats.norm.isf(alpha / (2 * p))
+    corr = S / np.outer(sd, sd)
+    if np.linalg.eigvalsh(corr).min() > 1e-8:
+        mvn = stats.multivariate_normal(np.zeros(p), corr, seed=seed,
+                                        maxpts=200_000 * p, abseps=1e-3 * alpha, releps=0)
+
+        def exceed(k):
+            return 1.0 - mvn.cdf(k / sd, lower_limit=-k / sd) - alpha
+    else:  # copies of a channel: draws of the exact (singular) law
+        w, V = np.linalg.eigh(S)
+        z = np.random.default_rng(seed).standard_normal((2 ** 21, p))
+        peak = np.abs(z @ (V * np.sqrt(np.clip(w, 0.0, None))).T).max(axis=1)
+        return float(np.quantile(peak, 1.0 - alpha))
+    if exceed(hi) > 0:  # the union bound is exact up to the CDF's error: take it
+        return float(hi)
+    return float(optimize.brentq(exceed, lo * (1 - 1e-9), hi, xtol=1e-10 * hi))
 
 
 def check_false_alarm(false_alarm, name="false_alarm"):
@@ -132,12 +229,14 @@ def _members(observer):
     return obs
 
 
-def residual_model(observer):
+def residual_model(observer, residual="paper"):
     """State-space model of the residual (55) driven by noise and disturbance.
 
     Returns ``(F, Bv, Bd, C, Dv)`` with ``w+ = F w + Bv v + Bd d``, ``r = C w + Dv v``;
     for a :class:`sftc.UIOBank` the members' models are stacked (block-diagonal F, the
-    residuals ``[r_0; r_1; ...]``, one common v).
+    residuals ``[r_0; r_1; ...]``, one common v). ``residual="fault"``: the residual
+    ``y - C xhat`` of the switch (56) (:mod:`sftc.detection`), on fault-free data; the
+    same w with ``[C, 0]`` in place of ``C_bar`` (``r = [C, 0] w + (I - [C, 0] H) v``).
 
     Examples
     --------
@@ -148,6 +247,7 @@ def residual_model(observer):
     >>> [m.shape for m in residual_model(obs)]
     [(2, 2), (2, 2), (2, 0), (2, 2), (2, 2)]
     """
+    check_choice("residual", residual, ("paper", "fault"))
     obs = _members(observer)
     Fs_, Bv, Bd, Cr, Dv = [], [], [], [], []
     for o in obs:
@@ -155,8 +255,10 @@ def residual_model(observer):
         Fs_.append(o.F)
         Bv.append(-o.L)
         Bd.append(o.Sigma @ aug.Dd)
-        Cr.append(aug.C)
-        Dv.append(np.eye(aug.noutputs) - aug.C @ o.H)
+        C = aug.C if residual == "paper" else np.hstack(
+            [aug.plant_C, np.zeros((aug.noutputs, aug.nfaults))])
+        Cr.append(C)
+        Dv.append(np.eye(aug.noutputs) - C @ o.H)
     from scipy.linalg import block_diag
 
     nd = {b.shape[1] for b in Bd}
@@ -191,7 +293,7 @@ def _state_covariance(F, Bv, Bd, R, Qd):
     return (P + P.T) / 2
 
 
-def residual_covariance(observer, noise_cov, disturbance_cov=None):
+def residual_covariance(observer, noise_cov, disturbance_cov=None, *, residual="paper"):
     """Steady-state covariance of the residual (55) of a UIO or of a UIO bank.
 
     Parameters
@@ -205,6 +307,9 @@ def residual_covariance(observer, noise_cov, disturbance_cov=None):
         or a vector means a diagonal matrix).
     disturbance_cov : array_like, optional
         Covariance of a white disturbance d entering through the observer's ``Dd``.
+    residual : {"paper", "fault"}
+        The residual (55) (default), or the switch's ``y - C xhat`` on fault-free data
+        (:func:`residual_model`).
 
     Returns
     -------
@@ -240,7 +345,7 @@ def residual_covariance(observer, noise_cov, disturbance_cov=None):
     >>> S.shape, bool(np.all(np.linalg.eigvalsh(S) > -1e-12))
     ((2, 2), True)
     """
-    F, Bv, Bd, Cr, Dv = residual_model(observer)
+    F, Bv, Bd, Cr, Dv = residual_model(observer, residual)
     p = Bv.shape[1]
     R = check_noise_cov(noise_cov, p)
     Qd = None

@@ -216,3 +216,80 @@ def test_calibration_is_deterministic_and_seeded(bank):
         bank.calibrate(R, 1e-2, "glr", runs=3, length=100, window=20)
     with pytest.raises(ValueError, match="test must be one of 'chi2', 'cusum', 'glr'"):
         bank.calibrate(R, 1e-2, "fixed")
+
+
+# ------------------------------------------------- the switch's threshold from a rate
+def _motor(sensors):
+    import control as ct
+
+    C = [[1.0, 0.0]] * sensors
+    return ct.c2d(ct.ss([[0, 1], [0, -10]], [[0], [20]], C, 0), 1e-3)
+
+
+def _fault_free_alarm_rate(obs, sys, noise_std, k, T, seed):
+    """Alarm rate of the switch max|y - C xhat| > k on a fault-free record: the plant
+    simulated under a random input (scipy's lfilter), white noise of the stated std per
+    sensor, the observer's own estimate (not the residual model behind k)."""
+    import control as ct
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(seed)
+    u = 0.05 * rng.standard_normal(T)
+    num, den = ct.tfdata(ct.ss2tf(sys[0, 0]))
+    x0 = lfilter(np.ravel(num[0][0]), np.ravel(den[0][0]), u)
+    p = sys.noutputs
+    Y = np.tile(x0, (p, 1)) + np.asarray(noise_std)[:, None] * rng.standard_normal((p, T))
+    res = obs.estimate(Y, u[None])
+    n = obs.nplant
+    r = Y - np.asarray(obs.plant_C) @ res.outputs[:n]
+    burn = 2000
+    return float(np.mean(np.abs(r[:, burn:]).max(axis=0) > k)), T - burn
+
+
+@pytest.mark.parametrize("sensors, noise_std", [(2, [1e-4, 2e-4]), (3, [1e-4, 1e-4, 3e-4])])
+@pytest.mark.parametrize("alpha, T", [(1e-2, 300_000), (1e-3, 1_500_000)])
+def test_residual_threshold_gives_the_stated_rate(sensors, noise_std, alpha, T):
+    # Monte Carlo, seed 11, T samples (2000 of burn-in dropped): the switch's measured
+    # false-alarm rate is within [0.8, 1.25] of the target (the residual is correlated
+    # in time, so the count's spread is a few times the binomial one)
+    sys = _motor(sensors)
+    Fs = np.eye(sensors)[:, [0]]
+    obs = sftc.design_uio(sys, Fs=Fs, region=sftc.Disk(0.6, 0.3))
+    k = sftc.residual_threshold(obs, np.square(noise_std), alpha)
+    rate, n = _fault_free_alarm_rate(obs, sys, noise_std, k, T, seed=11)
+    assert 0.8 * alpha <= rate <= 1.25 * alpha, (rate, n, k)
+
+
+def test_box_quantile_against_closed_forms():
+    from scipy import optimize, stats
+
+    a = 1e-3
+    # one channel, and two copies of it (a singular law: max|r| = |r_0|)
+    assert rt._box_quantile(np.array([[4.0]]), a) == pytest.approx(2 * stats.norm.isf(a / 2),
+                                                                   rel=1e-12)
+    copies = rt._box_quantile(np.ones((2, 2)), a)
+    assert copies == pytest.approx(stats.norm.isf(a / 2), rel=0.02)  # 2^21 draws: ~0.5 %
+    # independent channels of std 1 and 2: P(max <= k) = (2 Phi(k) - 1)(2 Phi(k/2) - 1)
+    k_ind = optimize.brentq(lambda k: (2 * stats.norm.cdf(k) - 1)
+                            * (2 * stats.norm.cdf(k / 2) - 1) - (1 - a), 1.0, 20.0, xtol=1e-12)
+    # the CDF's absolute error is 1e-3 alpha: k to a relative 1e-4 or better
+    assert rt._box_quantile(np.diag([1.0, 4.0]), a) == pytest.approx(k_ind, rel=1e-4)
+    with pytest.raises(ValueError, match="zero variance on every channel"):
+        rt._box_quantile(np.zeros((2, 2)), a)
+
+
+def test_residual_threshold_refuses_bad_arguments():
+    obs = sftc.design_uio(_motor(2), Fs=[[1.0], [0.0]], region=sftc.Disk(0.6, 0.3))
+    for bad in (0.0, 1.0, -0.1, 1.5):
+        with pytest.raises(ValueError, match=r"false_alarm must be a probability per sample "
+                                             r"in \(0, 1\)"):
+            sftc.residual_threshold(obs, 1e-8, bad)
+    with pytest.raises(TypeError, match="false_alarm must be a probability"):
+        sftc.residual_threshold(obs, 1e-8, "1e-3")
+    with pytest.raises(ValueError, match="residual must be one of 'paper', 'fault'"):
+        sftc.residual_threshold(obs, 1e-8, 1e-3, residual="raw")
+    with pytest.raises(TypeError, match="noise_cov is required"):
+        sftc.residual_threshold(obs, None, 1e-3)
+    bank = sftc.design_uio_bank(_motor(3), region=sftc.Disk(0.6, 0.3))
+    with pytest.raises(TypeError, match="a bank sets its test's thresholds itself"):
+        sftc.residual_threshold(bank, 1e-8, 1e-3)
