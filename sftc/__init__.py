@@ -5,7 +5,8 @@ The pipeline, in the order a loop is built (one concept a module):
 =========================  =============================================================
 plant                      :mod:`sftc.plants` (the batched plant of the loop,
                            :mod:`sftc.plants.base`; the KYB mini motion package
-                           :mod:`sftc.plants.mmp`; a flexible-joint arm)
+                           :mod:`sftc.plants.mmp`; a flexible-joint arm);
+                           :mod:`sftc.operating_point` (:func:`linearize`)
 augmentation               :mod:`sftc.descriptor`: :func:`augment` ->
                            :class:`DescriptorSystem`, eq (18)/(39)
 diagnosis                  :mod:`sftc.conditions`: :func:`uio_conditions`, (26)-(28) and
@@ -40,6 +41,8 @@ from ._version import __version__
 
 # public name -> defining module (imported lazily on first attribute access)
 _LAZY = {
+    "linearize": "sftc.operating_point",
+    "OperatingPoint": "sftc.operating_point",
     "DescriptorSystem": "sftc.descriptor",
     "augment": "sftc.descriptor",
     "Disk": "sftc.regions",
@@ -70,8 +73,8 @@ _LAZY = {
     "design_uio_bank": "sftc.bank",
     "UIOBank": "sftc.bank",
     "IsolationResult": "sftc.isolation",
-    "residual_covariance": "sftc.residual_tests",
-    "residual_threshold": "sftc.residual_tests",
+    "residual_covariance": "sftc.residuals",
+    "residual_threshold": "sftc.residuals",
     "ftc_interconnect": "sftc.interconnect",
     "with_sensor_faults": "sftc.interconnect",
     "Campaign": "sftc.campaign",

@@ -102,6 +102,7 @@ def _lead(arr):
 def fast_supported(plant, observer, ctrl):
     return (type(plant) is LinearPlant and plant.ninputs == 1 and plant.ndisturbances <= 1
             and type(observer) is uio_class() and observer.ninputs == 1
+            and observer.operating_point is None
             and not np.asarray(observer.descriptor.D).any()
             and ctrl.derivative == "error"
             and (ctrl.output_limits is None or ctrl.anti_windup == "clamp"))

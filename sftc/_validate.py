@@ -367,3 +367,11 @@ def brief(value):
     """``repr(value)``, shortened to 60 characters for an error message."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def array_key(a):
+    """A cache key for an array argument: its shape and bytes (None stays None)."""
+    if a is None:
+        return None
+    a = np.asarray(a, float)
+    return a.shape, a.tobytes()

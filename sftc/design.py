@@ -584,7 +584,7 @@ class UIODesignProblem:
 def design_uio(sys, Fs=None, Dd=None, *, region=None, gamma=None, lipschitz=None,
                nonlinearity=None, G_phi=None, H_phi=None, epsilon=None, H=None,
                backend="cvxpy", solver=None, margin=None, gamma_rtol=DEFAULT_GAMMA_RTOL,
-               nan_policy="raise", **kwargs):
+               nan_policy="raise", operating_point=None, **kwargs):
     """Design a certified unknown input observer by LMIs.
 
     Parameters
@@ -641,6 +641,9 @@ def design_uio(sys, Fs=None, Dd=None, *, region=None, gamma=None, lipschitz=None
         What the observer does with a non-finite measurement (see
         :class:`~sftc.UnknownInputObserver`): raise (default) or hold the last finite
         value of that channel.
+    operating_point : OperatingPoint, optional
+        The point ``sys`` is a deviation model about (:func:`sftc.linearize`): the
+        observer then takes and returns absolute signals (:mod:`sftc.operating_point`).
 
     Returns
     -------
@@ -701,11 +704,13 @@ def design_uio(sys, Fs=None, Dd=None, *, region=None, gamma=None, lipschitz=None
                                margin=margin, max_iters=max_iters, time_limit=time_limit)
     obs = problem.solve(region=region, gamma=gamma, epsilon=epsilon, gamma_rtol=gamma_rtol)
     obs.nan_policy = nan_policy
+    obs._set_operating_point(operating_point)
     return obs
 
 
 def observer_from_gain(sys, L1, Fs=None, region=None, nonlinearity=None, *, Dd=None,
-                       H=None, lipschitz=None, margin=None, nan_policy="raise", **kwargs):
+                       H=None, lipschitz=None, margin=None, nan_policy="raise",
+                       operating_point=None, **kwargs):
     """Build the observer (19)/(41) for a given gain ``L1`` and certify what holds.
 
     The certificate uses the Lyapunov matrix of the disk,
@@ -726,6 +731,8 @@ def observer_from_gain(sys, L1, Fs=None, region=None, nonlinearity=None, *, Dd=N
     lipschitz : float, optional
         Lipschitz constant to certify (45) with.
     nan_policy : {"raise", "hold"}
+    operating_point : OperatingPoint, optional
+        As for :func:`design_uio`.
 
     Returns
     -------
@@ -765,7 +772,7 @@ def observer_from_gain(sys, L1, Fs=None, region=None, nonlinearity=None, *, Dd=N
     probe = UnknownInputObserver(aug, L1, H)  # validates L1 and forms F
     _, data = lmi_data(aug, H, lipschitz)
     P = disk_lyapunov_P(data, probe.F, region)  # Lyapunov matrix of the disk
-    kw = dict(P=P, gamma=None, nan_policy=nan_policy)
+    kw = dict(P=P, gamma=None, nan_policy=nan_policy, operating_point=operating_point)
     if obs_cls is LipschitzUIO:
         obs = LipschitzUIO(aug, probe.L1, H, nonlinearity=nonlinearity, lipschitz=lipschitz,
                            **kw)

@@ -374,7 +374,7 @@ def _may_compile(backend, sensor_fault, plant, observer):
     sample (spacing of timepts, finite inputs) are made inside it (check_deferred)."""
     return (backend != "numpy" and sensor_fault is None and type(plant) is LinearPlant
             and observer is not None and type(observer) is uio_class()
-            and _kernels.numba_available())
+            and observer.operating_point is None and _kernels.numba_available())
 
 
 class _Loop:
@@ -482,8 +482,10 @@ class _Estimator:
 
     def __init__(self, observer, loop, threshold, residual, compiled):
         self.observer, self.loop = observer, loop
+        # an observer with its own operating point takes absolute signals and states
+        self.absolute = getattr(observer, "operating_point", None) is not None
         self.Fo, self.nm, self.qo, self.m_obs, self.D_ext = _check_observer(
-            observer, loop.plant, loop.X, loop.p, loop.m_plant)
+            observer, loop.plant, loop.X, loop.p, loop.m_plant, self.absolute)
         if threshold is None:
             raise ValueError(
                 "threshold is required with an observer: the alarm level k of (56), in "
@@ -502,15 +504,16 @@ class _Estimator:
     def u(self, u, k):
         """The observer's known input: ``u - u_op`` (and the disturbance inputs)."""
         loop = self.loop
+        u_op = 0.0 if self.absolute else loop.u_op
         if self.m_obs == 1:
-            return (u - loop.u_op)[:, None]
-        return np.hstack([(u - loop.u_op)[:, None],
+            return (u - u_op)[:, None]
+        return np.hstack([(u - u_op)[:, None],
                           np.reshape(loop.d_at(k), (loop.N, -1))[:, :self.m_obs - 1]])
 
     def y(self, y, k):
         """The observer's measurement: ``y - y_op`` less a known feedthrough."""
         loop = self.loop
-        y_obs = y - loop.y_op
+        y_obs = y if self.absolute else y - loop.y_op
         if self.D_ext is not None:
             y_obs = y_obs - np.reshape(loop.d_at(k), (loop.N, -1))[:, :self.m_obs - 1] \
                 @ self.D_ext.T
@@ -524,7 +527,8 @@ class _Estimator:
         if isinstance(observer_initial, str):
             if observer_initial == "exact":
                 xbar0 = np.zeros((N, nm + qo))
-                xbar0[:, :nm] = _model_state(loop.plant, loop.X, obs)
+                xbar0[:, :nm] = loop.X if self.absolute else _model_state(loop.plant,
+                                                                          loop.X, obs)
             elif observer_initial == "zero":
                 xbar0 = y0 @ np.asarray(getattr(obs, "H", np.zeros((nm + qo, loop.p)))).T
             else:
@@ -699,14 +703,14 @@ def _position(plant, X):
     return X[:, 0] if f is None else f(X)
 
 
-def _check_observer(observer, plant, X, p, m_plant):
+def _check_observer(observer, plant, X, p, m_plant, absolute=False):
     """Sizes of the observer against the plant; returns (Fs, n_model, q, m, D_ext)."""
     Fo = np.asarray(observer.Fs, float)
     if Fo.shape[0] != p:
         raise ValueError(f"observer has {Fo.shape[0]} measurements (rows of observer.Fs); "
                          f"the plant has {p} outputs")
     nm, qo = np.shape(observer.plant_C)[1], Fo.shape[1]
-    n_model = np.shape(_model_state(plant, X, observer))[1]
+    n_model = X.shape[1] if absolute else np.shape(_model_state(plant, X, observer))[1]
     if nm != n_model:
         raise ValueError(f"observer was designed for a model with {nm} states; the plant "
                          f"has {n_model} (model) states")

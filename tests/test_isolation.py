@@ -367,7 +367,8 @@ def test_bank_correct_predict_is_isolate_online(bank, test):
 
 
 def test_bank_real_time_refuses_misuse(bank):
-    fresh, bank = copy.deepcopy(bank), copy.deepcopy(bank)
+    fresh = sftc.design_uio_bank(triplex_sys(), region=REGION)  # never configured
+    bank = copy.deepcopy(bank)
     with pytest.raises(sftc.NotFittedError, match="configure"):
         fresh.reset()
     with pytest.raises(RuntimeError, match=r"call bank.reset\(\)"):
@@ -376,9 +377,9 @@ def test_bank_real_time_refuses_misuse(bank):
     bank.reset()
     with pytest.raises(RuntimeError, match=r"call correct\(y\) first"):
         bank.predict([0.0])
-    with pytest.raises(ValueError, match="y must be a vector of length 3"):
+    with pytest.raises(ValueError, match="y must have length 3; found length 2"):
         bank.correct([0.0, 0.0])
-    with pytest.raises(ValueError, match="y must be finite; found nan"):
+    with pytest.raises(ValueError, match="y must be finite; found nan at index 1"):
         bank.correct([0.0, np.nan, 0.0])
     with pytest.raises(ValueError, match=r"initial_state must have length 3"):
         bank.reset([0.0])

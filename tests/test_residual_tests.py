@@ -10,6 +10,7 @@ import pytest
 
 import sftc
 from sftc import residual_tests as rt
+from sftc import residuals
 
 from test_isolation import SIGMA, noisy_record, triplex_sys, REGION
 
@@ -265,17 +266,17 @@ def test_box_quantile_against_closed_forms():
 
     a = 1e-3
     # one channel, and two copies of it (a singular law: max|r| = |r_0|)
-    assert rt._box_quantile(np.array([[4.0]]), a) == pytest.approx(2 * stats.norm.isf(a / 2),
+    assert residuals._box_quantile(np.array([[4.0]]), a) == pytest.approx(2 * stats.norm.isf(a / 2),
                                                                    rel=1e-12)
-    copies = rt._box_quantile(np.ones((2, 2)), a)
+    copies = residuals._box_quantile(np.ones((2, 2)), a)
     assert copies == pytest.approx(stats.norm.isf(a / 2), rel=0.02)  # 2^21 draws: ~0.5 %
     # independent channels of std 1 and 2: P(max <= k) = (2 Phi(k) - 1)(2 Phi(k/2) - 1)
     k_ind = optimize.brentq(lambda k: (2 * stats.norm.cdf(k) - 1)
                             * (2 * stats.norm.cdf(k / 2) - 1) - (1 - a), 1.0, 20.0, xtol=1e-12)
     # the CDF's absolute error is 1e-3 alpha: k to a relative 1e-4 or better
-    assert rt._box_quantile(np.diag([1.0, 4.0]), a) == pytest.approx(k_ind, rel=1e-4)
+    assert residuals._box_quantile(np.diag([1.0, 4.0]), a) == pytest.approx(k_ind, rel=1e-4)
     with pytest.raises(ValueError, match="zero variance on every channel"):
-        rt._box_quantile(np.zeros((2, 2)), a)
+        residuals._box_quantile(np.zeros((2, 2)), a)
 
 
 def test_residual_threshold_refuses_bad_arguments():

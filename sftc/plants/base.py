@@ -280,6 +280,11 @@ class NonlinearPlant(_StatePlant):
         the per-run results (to 1e-12 relative), else loop.
     params : dict, optional
         Parameters passed to the system's functions (default ``sys.params``).
+    operating_point : OperatingPoint, optional
+        For an observer designed on the deviation model without one (``design_uio``
+        without ``operating_point``): the simulator then feeds it ``y - y_op`` and
+        ``u[0] - u_op[0]`` and starts it from ``x - x_op``. An observer that carries the
+        operating point itself takes the absolute signals, and this is not needed.
 
     Examples
     --------
@@ -294,8 +299,10 @@ class NonlinearPlant(_StatePlant):
     True
     """
 
-    def __init__(self, sys, position=0, vectorized=None, params=None):
+    def __init__(self, sys, position=0, vectorized=None, params=None, operating_point=None):
         import control as ct
+
+        from ..operating_point import as_operating_point
 
         if not isinstance(sys, ct.NonlinearIOSystem) or isinstance(sys, ct.StateSpace):
             raise TypeError("sys must be a control.NonlinearIOSystem; "
@@ -315,8 +322,27 @@ class NonlinearPlant(_StatePlant):
             raise ValueError(f"vectorized must be None, True or False; found {vectorized!r}")
         self._vec = {"update": vectorized, "output": vectorized}
         self._set_position(position)
-        self.y_op = np.zeros(self.noutputs)
-        self.u_op = 0.0
+        self.operating_point = op = as_operating_point(
+            operating_point, self.nstates, self.ninputs, self.noutputs, "sys")
+        self.y_op = np.zeros(self.noutputs) if op is None else op.y
+        self.u_op = 0.0 if op is None else float(op.u[0])
+
+    def model_state(self, x):
+        """States in the observer's model coordinates: ``x - x_op`` (``x`` without an
+        operating point).
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np
+        >>> from sftc.operating_point import OperatingPoint
+        >>> sys = ct.nlsys(lambda t, x, u, p: x, lambda t, x, u, p: x, states=1,
+        ...                inputs=1, outputs=1, dt=0.1)
+        >>> op = OperatingPoint(x=[2.0], u=[0.0], y=[2.0])
+        >>> NonlinearPlant(sys, operating_point=op).model_state(np.array([[2.5]]))
+        array([[0.5]])
+        """
+        op = self.operating_point
+        return x if op is None else x - op.x
 
     def _inputs(self, u, d, N):
         U = np.empty((self.ninputs, N))

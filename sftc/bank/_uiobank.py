@@ -1,27 +1,18 @@
-"""The UIO bank: one certified UIO per sensor-fault hypothesis (generalised scheme).
+"""The bank of UIOs and its test: see :mod:`sftc.bank`."""
 
-:func:`design_uio_bank` designs member i by :func:`sftc.design_uio` with ``Fs = Fs_i``;
-:class:`UIOBank` runs them side by side, whitens their residuals (55) with the exact
-residual covariance (:mod:`sftc.residual_tests`), tests them (chi2 / CUSUM / GLR at a
-stated false-alarm rate) and decides per sample which hypothesis is isolated
-(:func:`sftc.isolation.decide`). Isolability, the structural question of whether the
-hypotheses can be told apart at all, is :func:`sftc.isolability`
-(:mod:`sftc.isolation`).
-"""
 
 
 from typing import NamedTuple
 
 import numpy as np
 
-from . import residual_tests as rt
-from ._validate import as_matrix, as_vector, check_choice
-from .descriptor import check_sys
-from .exceptions import InfeasibleDesignError, NotFittedError, UIODesignError, \
-    UIOExistenceError
-from .isolation import IsolationResult, check_hypotheses, decide, isolability
+from .. import residual_tests as rt
+from .._validate import array_key, as_matrix, as_vector, check_choice
+from ..exceptions import NotFittedError
+from ..isolation import IsolationResult, decide
+from ..operating_point import as_operating_point
 
-__all__ = ["design_uio_bank", "UIOBank", "BankEstimate"]
+__all__ = ["UIOBank", "BankEstimate"]
 
 
 class BankEstimate(NamedTuple):
@@ -33,33 +24,6 @@ class BankEstimate(NamedTuple):
     g: np.ndarray
     alarm: bool
     isolated: int
-
-
-def _measurement(y, p):
-    """``y`` as a finite float vector of length p, else an error naming it."""
-    try:
-        y = np.asarray(y, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise TypeError(f"y must be a real vector of length {p} (measurements); found "
-                        f"{type(y).__name__}") from None
-    if y.shape != (p,):
-        raise ValueError(f"y must be a vector of length {p} (measurements); found "
-                         f"length {y.size}")
-    if not np.isfinite(y).all():
-        raise ValueError(f"y must be finite; found {y[~np.isfinite(y)][0]}")
-    return y
-
-
-def _array_key(a):
-    """A cache key for an array argument: its shape and bytes (None stays None)."""
-    if a is None:
-        return None
-    a = np.asarray(a, float)
-    return a.shape, a.tobytes()
-
-
-def _fmt(v):
-    return np.array2string(np.asarray(v), precision=4, suppress_small=True)
 
 
 def _member_thresholds(threshold, h):
@@ -108,7 +72,7 @@ class UIOBank:
     (2, False)
     """
 
-    def __init__(self, members, Fs_list, report=None, name="uio_bank"):
+    def __init__(self, members, Fs_list, report=None, name="uio_bank", operating_point=None):
         self.members = list(members)
         if not self.members:
             raise ValueError("members must hold at least one observer; found none")
@@ -126,6 +90,21 @@ class UIOBank:
         self.dt = m0.dt
         self._cache = {}
         self.detector_ = None
+        # the members work in the model's deviations; the bank converts at its boundary
+        self.operating_point = as_operating_point(
+            operating_point, self.nplant, self.ncontrols, self.noutputs, "the bank's model")
+
+    def _dev(self, y, u=None):
+        """Measurements (and inputs) in the members' deviation coordinates."""
+        op = self.operating_point
+        if op is None:
+            return y, u
+        return np.asarray(y, float) - op.y, None if u is None else np.asarray(u, float) - op.u
+
+    def _abs_x(self, x):
+        """A state estimate (..., n) in absolute coordinates."""
+        op = self.operating_point
+        return x if op is None else x + op.x
 
     # sizes and the simulator's view ---------------------------------------------
     @property
@@ -304,6 +283,11 @@ class UIOBank:
         >>> R.shape, [s.shape for s in shat]
         ((3, 3, 5), [(1, 5), (1, 5), (1, 5)])
         """
+        if self.operating_point is not None:
+            op = self.operating_point
+            outputs = np.asarray(outputs, float) - op.y[:, None]
+            if inputs is not None:
+                inputs = np.asarray(inputs, float) - op.u[:, None]
         R, shat = [], []
         for m in self.members:
             res = m.estimate(outputs, inputs, timepts=timepts)
@@ -319,7 +303,7 @@ class UIOBank:
     def _joint(self, noise_cov, disturbance_cov=None):
         """(joint residual covariance, members' whiteners), cached per covariance."""
         R = rt.check_noise_cov(noise_cov, self.noutputs)
-        key = ("W", _array_key(R), _array_key(disturbance_cov))
+        key = ("W", array_key(R), array_key(disturbance_cov))
         if key not in self._cache:
             S = rt.residual_covariance(self, R, disturbance_cov)
             p = self.noutputs
@@ -374,7 +358,7 @@ class UIOBank:
             note = (f"{test} thresholds from the documented approximation at "
                     f"alpha/h = {false_alarm / h:.3g} per member (Bonferroni)")
             if test == "chi2" and mode == "auto" and correction == "exact":
-                key = ("exact", false_alarm, _array_key(S))
+                key = ("exact", false_alarm, array_key(S))
                 if key not in self._cache:
                     self._cache[key] = rt.exact_chi2_factor(S, Ws, thr, false_alarm)
                 c = self._cache[key]
@@ -386,8 +370,8 @@ class UIOBank:
                 # everything the calibration depends on: the test, its options, the
                 # rate and both covariances (the residuals' law)
                 key = ("cal", test, false_alarm, tuple(sorted(opts.items())),
-                       _array_key(rt.check_noise_cov(noise_cov, self.noutputs)),
-                       _array_key(disturbance_cov))
+                       array_key(rt.check_noise_cov(noise_cov, self.noutputs)),
+                       array_key(disturbance_cov))
                 if key not in self._cache:
                     self._cache[key] = rt.calibrate(self, noise_cov, false_alarm, test,
                                                     shift=shift, window=window,
@@ -571,7 +555,7 @@ class UIOBank:
             raise RuntimeError("the real-time interface is not started: call "
                                "bank.reset() (after bank.configure(...)) first")
         p = self.noutputs
-        y = _measurement(y, p)
+        y = as_vector("y", y, p)
         Z = rt_state["Z"]
         if Z is None:  # the first sample: the members' start, as batch_start
             if rt_state["x0"] is None:
@@ -580,7 +564,9 @@ class UIOBank:
             else:
                 Z = self.batch_start(1, np.concatenate([rt_state["x0"], np.zeros(p)])[None],
                                      y[None])
+        y = self._dev(y)[0]
         out, pend = self._correct(Z, y[None])
+        out[:, :self.nplant] = self._abs_x(out[:, :self.nplant])
         Z["pending"] = pend
         rt_state["Z"], rt_state["y"] = Z, y
         n = self.nplant
@@ -603,8 +589,10 @@ class UIOBank:
                                "correct(y); call correct(y) first")
         m = self.ncontrols
         u = np.zeros(0) if u is None and m == 0 else as_vector("u", u, m)
-        rt_state["Z"] = self.batch_advance(rt_state["Z"], None, rt_state["y"][None],
-                                           u[None])
+        # batch_advance takes absolute signals: the stored y_k is the deviation's
+        y = rt_state["y"] if self.operating_point is None else rt_state["y"] + \
+            self.operating_point.y
+        rt_state["Z"] = self.batch_advance(rt_state["Z"], None, y[None], u[None])
 
     def _need_detector(self):
         if self.detector_ is None:
@@ -628,6 +616,8 @@ class UIOBank:
         det = self._need_detector()
         n = self.nplant
         x0 = np.asarray(xbar0, float)[:, :n]
+        if self.operating_point is not None:
+            x0, y0 = x0 - self.operating_point.x, self._dev(y0)[0]
         Zs = [m.batch_start(N, np.hstack([x0, np.zeros((N, m.nfaults))]), y0)
               for m in self.members]
         return {"z": Zs, "stat": det.start(N), "prev": np.full(N, -1)}
@@ -666,7 +656,9 @@ class UIOBank:
         >>> bank.batch_correct(Z, np.zeros((1, 3)))
         array([[0., 0., 0., 0.]])
         """
-        out, Z["pending"] = self._correct(Z, y)
+        out, Z["pending"] = self._correct(Z, self._dev(y)[0])
+        if self.operating_point is not None:
+            out[:, :self.nplant] = self._abs_x(out[:, :self.nplant])
         return out
 
     def batch_advance(self, Z, xhat, y, u):
@@ -683,6 +675,7 @@ class UIOBank:
         >>> sorted(Z)
         ['prev', 'stat', 'z']
         """
+        y, u = self._dev(y, u)
         pend = Z.get("pending")
         if pend is None:
             _, pend = self._correct(Z, y)
@@ -759,7 +752,8 @@ class UIOBank:
         def outfcn(t, x, uin, params):
             Z = unpack(x)
             y, _ = split(uin)
-            out, pend = self._correct(Z, y)
+            out, pend = self._correct(Z, self._dev(y)[0])
+            out[:, :n] = self._abs_x(out[:, :n])
             return np.concatenate([out[0], pend["g"][0], [float(pend["alarm"][0])],
                                    [float(pend["prev"][0])]])
 
@@ -776,73 +770,3 @@ class UIOBank:
         state = dict(self.__dict__)
         state["_cache"] = {}
         return state
-
-
-def design_uio_bank(sys, Fs_list=None, Dd=None, *, region=None, **options):
-    """Design a bank of certified UIOs, one per sensor-fault hypothesis.
-
-    Parameters
-    ----------
-    sys : control.StateSpace
-        Discrete-time plant (17).
-    Fs_list : list of array_like, optional
-        Hypotheses (p x q_i each); default one per sensor.
-    Dd : array_like, optional
-        Disturbance matrix (bounded by gamma in every member, as in :func:`design_uio`).
-    region : Disk, optional
-        Pole region of every member.
-    **options
-        Passed to :func:`sftc.design_uio` (``gamma``, ``backend``, ``solver``, ``margin``,
-        ``max_iters``, ``time_limit``, ...).
-
-    Returns
-    -------
-    UIOBank
-        Every member certified; ``bank.report`` is the :func:`isolability` diagnosis (a
-        ``UserWarning`` says so when the hypotheses are not isolable).
-
-    Raises
-    ------
-    UIOExistenceError, InfeasibleDesignError
-        A member cannot be certified: the message names the hypothesis and carries the
-        design's diagnosis and the isolability report.
-    ValueError, TypeError
-        Bad hypotheses (q_i > p, wrong rows, rank deficient) or arguments.
-
-    Examples
-    --------
-    >>> import control as ct, sftc
-    >>> A = [[1, 0.001, 0], [0, 0.9998, 0.0005], [0, -0.2911, 0.2311]]
-    >>> sys = ct.ss(A, [[0.02], [0], [0]], [[1, 0, 0]] * 3, 0, dt=1e-3)
-    >>> bank = sftc.design_uio_bank(sys, region=sftc.Disk(0.5, 0.45))
-    >>> [m.certificate.ok for m in bank.members], bank.report.isolable
-    ([True, True, True], True)
-    """
-    import warnings
-
-    from .design import design_uio
-
-    sys = check_sys(sys)
-    hyps = check_hypotheses(Fs_list, sys.noutputs)
-    report = isolability(sys, hyps, Dd)
-    members = []
-    for i, Fs in enumerate(hyps):
-        try:
-            members.append(design_uio(sys, Fs, Dd, region=region, **options))
-        except UIOExistenceError as exc:
-            raise UIOExistenceError(
-                f"bank member {i} (Fs_list[{i}] = {_fmt(Fs.ravel())}) cannot be "
-                f"certified: {exc}\n{report}", report=exc.report) from exc
-        except InfeasibleDesignError as exc:
-            err = InfeasibleDesignError(
-                f"bank member {i} (Fs_list[{i}] = {_fmt(Fs.ravel())}) cannot be "
-                f"certified: {exc}\n{report}", solver=exc.solver, status=exc.status,
-                checks=exc.checks, best_margin=exc.best_margin)
-            raise err from exc
-        except UIODesignError:  # pragma: no cover - every subclass is handled above
-            raise
-        members[-1].name = f"uio[{i}]"
-    if not report.isolable:
-        warnings.warn("design_uio_bank: the hypotheses are not isolable for constant "
-                      f"faults: {report.advice}", UserWarning, stacklevel=2)
-    return UIOBank(members, hyps, report)

@@ -1,31 +1,30 @@
-"""Unknown input observers: the linear UIO (19) and the Lipschitz UIO (41).
+"""The linear unknown input observer (19): see :mod:`sftc.observer`."""
 
-.. math::
-
-    z_{k+1} &= F z_k + \\Sigma\\bar B u_k + L y_k \\;[+\\; \\Sigma\\bar\\phi(\\hat x_k, u_k)] \\\\
-    \\hat{\\bar x}_k &= z_k + H y_k, \\qquad \\hat y_k = \\bar C\\hat{\\bar x}_k, \\qquad
-    r_k = y_k - \\hat y_k \\;\\text{(55)}
-
-with :math:`\\Sigma = I - H\\bar C` (21), :math:`F = \\Sigma\\bar A - L_1\\bar C`,
-:math:`L_2 = FH`, :math:`L = L_1 + L_2` (26)/(43). The estimate is
-:math:`\\hat{\\bar x} = [\\hat x; \\hat s]` (Step 4 of the design procedure). A plant
-feedthrough D (not in the paper) is handled by using :math:`y_k - Du_k` for y.
-
-Objects are normally returned by :func:`sftc.design_uio` (certified) or
-:func:`sftc.observer_from_gain` (certificate computed, possibly failing, with a warning).
-"""
 
 from typing import NamedTuple
 
 import numpy as np
 
-from . import _kernels
-from ._validate import as_matrix, as_vector, check_choice, check_name
-from .descriptor import DescriptorSystem
+from .. import _kernels
+from .._validate import as_matrix, as_vector, check_choice, check_name
+from ..descriptor import DescriptorSystem
+from ..operating_point import as_operating_point
 
 _F64 = np.dtype(float)
 
-__all__ = ["UnknownInputObserver", "LipschitzUIO", "Estimate"]
+__all__ = ["UnknownInputObserver", "Estimate"]
+
+
+def _less(value, offset):
+    """``value - offset`` for a well-formed vector or batch; ``value`` unchanged otherwise
+    (the checks that follow then name the argument)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return value
+    if arr.shape[-1:] != offset.shape:
+        return value
+    return arr - offset
 
 
 class Estimate(NamedTuple):
@@ -118,7 +117,7 @@ class UnknownInputObserver:
     """
 
     def __init__(self, descriptor, L1, H, *, P=None, gamma=None, certificate=None,
-                 nan_policy="raise", name=None):
+                 nan_policy="raise", name=None, operating_point=None):
         if not isinstance(descriptor, DescriptorSystem):
             raise TypeError("descriptor must be an sftc.DescriptorSystem (sftc.augment(sys, "
                             f"Fs)); found {type(descriptor).__name__}")
@@ -138,7 +137,17 @@ class UnknownInputObserver:
         self.nan_policy = check_choice("nan_policy", nan_policy, ("raise", "hold"))
         self.name = check_name(name) or "uio"
         self.dt = aug.dt
+        self._set_operating_point(operating_point)
         self.reset()
+
+    def _set_operating_point(self, operating_point):
+        """Take and return absolute signals about ``operating_point`` (None: the
+        model's own coordinates); see :mod:`sftc.operating_point`."""
+        self.operating_point = op = as_operating_point(
+            operating_point, self.nplant, self.ninputs, self.noutputs,
+            "the observer's model")
+        self._op = None if op is None else (op.y, op.u, np.concatenate(
+            [op.x, np.zeros(self.nfaults)]))
 
     # sizes -------------------------------------------------------------------------
     @property
@@ -307,6 +316,8 @@ class UnknownInputObserver:
         nz, p = self.H.shape
         xbar0 = np.asarray(xbar0, float)
         y0 = np.asarray(y0, float)
+        if self._op is not None and xbar0.shape == (N, nz) and y0.shape == (N, p):
+            xbar0, y0 = xbar0 - self._op[2], y0 - self._op[0]
         if xbar0.shape != (N, nz) or y0.shape != (N, p):
             raise ValueError(f"batch_start needs xbar0 of shape ({N}, {nz}) and y0 of shape "
                              f"({N}, {p}); found {xbar0.shape} and {y0.shape}")
@@ -323,7 +334,9 @@ class UnknownInputObserver:
         >>> obs.batch_correct(np.zeros((1, 2)), np.array([[1.2, 1.0]]))  # H y
         array([[0. , 1.2]])
         """
-        return Z + y @ self.H.T
+        if self._op is None:
+            return Z + y @ self.H.T
+        return Z + (y - self._op[0]) @ self.H.T + self._op[2]
 
     def batch_advance(self, Z, xhat, y, u):
         """Next observer states ``z_{k+1} = F z_k + Sigma B u_k + L y_k`` (19).
@@ -344,6 +357,13 @@ class UnknownInputObserver:
         >>> obs.batch_correct(Z, np.array([[1.1, 0.9]])).round(12)  # x = 0.9, fault 0.2
         array([[0.9, 0.2]])
         """
+        if self._op is not None:
+            y_op, u_op, xbar_op = self._op
+            xhat, y, u = xhat - xbar_op, y - y_op, u - u_op
+        return self._batch_advance(Z, xhat, y, u)
+
+    def _batch_advance(self, Z, xhat, y, u):
+        """:meth:`batch_advance` in the model's deviation coordinates."""
         C = self.descriptor.C
         return (Z @ self.SA.T - (Z @ C.T) @ self.L1.T) + u @ self.SB.T + y @ self.L.T
 
@@ -462,6 +482,15 @@ class UnknownInputObserver:
         [0.72 0.2 ]
         [0.648 0.2  ]
         """
+        if self._op is not None:
+            y, u = _less(y, self._op[0]), None if u is None else _less(u, self._op[1])
+            if u is None and self.ninputs:
+                raise ValueError(f"u is required: the plant has {self.ninputs} input(s)")
+            return self._step(y, u) + self._op[2]
+        return self._step(y, u)
+
+    def _step(self, y, u):
+        """:meth:`step` in the model's deviation coordinates."""
         kstep = self._kstep
         if u is None and self._no_u.shape[0] == self.ninputs:
             u = self._no_u
@@ -533,11 +562,14 @@ class UnknownInputObserver:
             raise ValueError("correct(y) needs a model without feedthrough from u (D = 0): "
                              "the estimate at k uses y_k - D u_k; use step(y, u)")
         Cr = self._residual_C(residual)
+        if self._op is not None:
+            y = _less(y, self._op[0])
         y = self._check_y(y)
         xhat = self.z + self.H @ y  # (19), second line
         self._pending = (xhat, y)
         n = self.nplant
-        return Estimate(xhat[:n].copy(), xhat[n:].copy(), y - Cr @ xhat)
+        x_abs = xhat[:n] if self._op is None else xhat[:n] + self._op[2][:n]
+        return Estimate(x_abs.copy(), xhat[n:].copy(), y - Cr @ xhat)
 
     def predict(self, u=None):
         """Advance to sample k+1 with the known input ``u_k``: the second half of
@@ -562,6 +594,8 @@ class UnknownInputObserver:
             raise RuntimeError("predict(u) advances from the measurement of the last "
                                "correct(y); call correct(y) first")
         xhat, y = self._pending
+        if self._op is not None and u is not None:
+            u = _less(u, self._op[1])
         self._advance(xhat, y, self._check_u(u))
 
     def _advance_extra(self, xhat, u):
@@ -664,10 +698,15 @@ class UnknownInputObserver:
               else as_vector("initial_state", initial_state, self.nstates))
         if backend not in ("auto", "numpy"):
             raise ValueError(f"backend must be 'auto' or 'numpy'; found {backend!r}")
-        Z, Yeff = self._run(Y, U, z0, backend)
+        Yd, Ud = Y, U
+        if self._op is not None:  # the model's deviations in, absolute signals out
+            Yd, Ud = Y - self._op[0][:, None], U - self._op[1][:, None]
+        Z, Yeff = self._run(Yd, Ud, z0, backend)
         Xhat = Z + self.H @ Yeff
-        Yhat = self.descriptor.C @ Xhat + self.descriptor.D @ U
-        R = Y - Yhat
+        Yhat = self.descriptor.C @ Xhat + self.descriptor.D @ Ud
+        R = Yd - Yhat
+        if self._op is not None:
+            Xhat, Yhat = Xhat + self._op[2][:, None], Yhat + self._op[0][:, None]
         return ct.TimeResponseData(
             timepts, np.vstack([Xhat, Yhat, R]), Z, np.vstack([Y, U]),
             output_labels=self._output_labels(),
@@ -732,142 +771,25 @@ class UnknownInputObserver:
             np.hstack([CH, D - CH @ D]),
             np.hstack([np.eye(p) - CrH, -(D - CrH @ D)]),
         ])
-        return ct.ss(self.F, B_io, C_io, D_io, dt=self.dt, name=name or self.name,
-                     inputs=self._input_labels(), outputs=self._output_labels(),
-                     states=[f"z[{i}]" for i in range(nb)])
-
-
-class LipschitzUIO(UnknownInputObserver):
-    """Unknown input observer for Lipschitz nonlinear systems, eq (41).
-
-    Adds :math:`\\Sigma\\bar\\phi(\\hat x_k, u_k)` to the update of (19), where
-    ``nonlinearity(x, u)`` returns :math:`\\phi(x_k, u_k) \\in R^n` of (37).
-
-    Parameters
-    ----------
-    descriptor, L1, H, P, gamma, certificate, nan_policy, name
-        As for :class:`UnknownInputObserver`.
-    nonlinearity : callable
-        ``phi(x, u) -> array of length n`` with x the plant-state estimate.
-    lipschitz : float, optional
-        The certified Lipschitz constant zeta of (38).
-    epsilon : float, optional
-        The S-procedure multiplier of (45).
-    G_phi, H_phi : ndarray, optional
-        The structure ``phi = G_phi psi``, ``||dpsi|| <= lipschitz ||H_phi dx||`` that
-        the certificate checks (None: the identity, the paper's (40)); see
-        :func:`sftc.design_uio`.
-
-    See Also
-    --------
-    UnknownInputObserver : The linear observer (19).
-    design_uio : Its design, with nonlinearity= and lipschitz=.
-
-    Examples
-    --------
-    >>> import control as ct, numpy as np, sftc
-    >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
-    >>> obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.5),
-    ...                       lipschitz=0.01, nonlinearity=lambda x, u: 0.01 * np.sin(x))
-    >>> obs
-    LipschitzUIO(name='uio', nstates=2, nmeasurements=2, ncontrols=1, gamma=None, certified)
-    """
-
-    def __init__(self, descriptor, L1, H, *, nonlinearity, lipschitz=None, epsilon=None,
-                 G_phi=None, H_phi=None, **kwargs):
-        if not callable(nonlinearity):
-            raise TypeError("nonlinearity must be callable phi(x, u) -> R^n; "
-                            f"found {type(nonlinearity).__name__}")
-        self.nonlinearity = nonlinearity
-        self.lipschitz = lipschitz
-        self.epsilon = epsilon
-        self.G_phi, self.H_phi = G_phi, H_phi
-        super().__init__(descriptor, L1, H, **kwargs)
-        self.Sphi = self.Sigma[:, : self.nplant]
-
-    def _phi(self, x, u):
-        n = self.nplant
-        out = self.nonlinearity(x, u)
-        try:
-            val = np.asarray(out, dtype=float)
-        except (TypeError, ValueError):
-            raise TypeError(f"nonlinearity(x, u) must return a real vector of length {n}; "
-                            f"found {type(out).__name__}") from None
-        if val.shape != (n,):
-            if val.size == n:
-                val = val.reshape(n)
-            else:
-                raise ValueError(f"nonlinearity(x, u) must return a vector of length {n}; "
-                                 f"found shape {val.shape}")
-        if not np.all(np.isfinite(val)):
-            raise ValueError(f"nonlinearity(x, u) returned non-finite values at x={x}, u={u}")
-        return val
-
-    def _nonlinear_term(self, xhat, u):
-        return self.Sphi @ self._phi(xhat[: self.nplant], u)
-
-    def _advance_extra(self, xhat, u):
-        # (41): z_{k+1} gains Sigma phi(xhat_k, u_k); the rest of step is the linear UIO's
-        self.z = self.z + self._nonlinear_term(xhat, u)
-
-    def batch_advance(self, Z, xhat, y, u):
-        """As for the linear UIO, plus ``Sigma phi(xhat_k, u_k)`` of (41), run by run.
-
-        Examples
-        --------
-        >>> import control as ct, numpy as np, sftc
-        >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
-        >>> obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.5),
-        ...                       lipschitz=0.01, nonlinearity=lambda x, u: 0.01 * np.sin(x))
-        >>> y = np.ones((3, 2))
-        >>> Z = obs.batch_start(3, np.zeros((3, 2)), y)
-        >>> obs.batch_advance(Z, obs.batch_correct(Z, y), y, np.zeros((3, 1))).shape
-        (3, 2)
-        """
-        Zn = super().batch_advance(Z, xhat, y, u)
-        n = self.nplant
-        return Zn + np.stack([self.Sphi @ self._phi(xhat[i, :n], u[i]) for i in range(len(Z))])
-
-    def to_iosystem(self, name=None, residual="paper"):
-        """The observer as a ``control.NonlinearIOSystem`` (same signals and
-        ``residual`` option as the linear one).
-
-        Examples
-        --------
-        >>> import control as ct, numpy as np, sftc
-        >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
-        >>> obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.5),
-        ...                       lipschitz=0.01, nonlinearity=lambda x, u: 0.01 * np.sin(x))
-        >>> io = obs.to_iosystem()
-        >>> type(io).__name__, io.input_labels
-        ('NonlinearIOSystem', ['y[0]', 'y[1]', 'u[0]'])
-        """
-        import control as ct
-
-        check_name(name)
-        aug = self.descriptor
-        p = self.noutputs
-        C, D, H = aug.C, aug.D, self.H
-        Cr = self._residual_C(residual)
-
-        def split(uin):
-            uin = np.asarray(uin, dtype=float).reshape(-1)
-            y, u = uin[:p], uin[p:]
-            return y - D @ u, u
+        labels = dict(inputs=self._input_labels(), outputs=self._output_labels(),
+                      states=[f"z[{i}]" for i in range(nb)])
+        if self._op is None:
+            return ct.ss(self.F, B_io, C_io, D_io, dt=self.dt, name=name or self.name,
+                         **labels)
+        # absolute signals: an affine system, which StateSpace cannot hold
+        in_op, out_op = self._io_offsets()
 
         def updfcn(t, z, uin, params):
-            y_eff, u = split(uin)
-            xhat = z + H @ y_eff
-            return (self.F @ z + self.SB @ u + self.L @ y_eff
-                    + self.Sphi @ self._phi(xhat[: self.nplant], u))
+            return self.F @ z + B_io @ (np.asarray(uin, float) - in_op)
 
         def outfcn(t, z, uin, params):
-            y_eff, u = split(uin)
-            xhat = z + H @ y_eff
-            yhat = C @ xhat + D @ u
-            r = np.asarray(uin[:p], float) - (Cr @ xhat + D @ u)
-            return np.concatenate([xhat, yhat, r])
+            return C_io @ z + D_io @ (np.asarray(uin, float) - in_op) + out_op
 
-        return ct.nlsys(updfcn, outfcn, dt=self.dt, name=name or self.name,
-                        inputs=self._input_labels(), outputs=self._output_labels(),
-                        states=[f"z[{i}]" for i in range(self.nstates)])
+        return ct.nlsys(updfcn, outfcn, dt=self.dt, name=name or self.name, **labels)
+
+    def _io_offsets(self):
+        """The operating point of the I/O system's inputs [y; u] and outputs
+        [xhat; shat; yhat; r]."""
+        y_op, u_op, xbar_op = self._op
+        return (np.concatenate([y_op, u_op]),
+                np.concatenate([xbar_op, y_op, np.zeros(self.noutputs)]))

@@ -1,0 +1,18 @@
+"""The UIO bank: one certified UIO per sensor-fault hypothesis (generalised scheme).
+
+:func:`design_uio_bank` designs member i by :func:`sftc.design_uio` with ``Fs = Fs_i``;
+:class:`UIOBank` runs them side by side, whitens their residuals (55) with the exact
+residual covariance (:mod:`sftc.residual_tests`), tests them (chi2 / CUSUM / GLR at a
+stated false-alarm rate) and decides per sample which hypothesis is isolated
+(:func:`sftc.isolation.decide`). Isolability, the structural question of whether the
+hypotheses can be told apart at all, is :func:`sftc.isolability`
+(:mod:`sftc.isolation`).
+
+The package: ``_uiobank`` (:class:`UIOBank`, :class:`BankEstimate`) and ``_design``
+(:func:`design_uio_bank`).
+"""
+
+from ._design import design_uio_bank
+from ._uiobank import BankEstimate, UIOBank
+
+__all__ = ["design_uio_bank", "UIOBank", "BankEstimate"]
