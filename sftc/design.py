@@ -490,10 +490,12 @@ class UIODesignProblem:
         ``optimal_inaccurate`` stop, or the max-margin point of the fallback). Fixed-gamma
         feasibility solves of one compiled (DPP) problem first step down by factors
         ``(1 + rtol)``, ``(1 + rtol)^2``, ``(1 + rtol)^4``, ... until one is not certified,
-        then bisect (in log scale) until ``hi / lo <= 1 + rtol``. Feasibility is monotone
-        in gamma (a larger gamma only makes (31)/(45) more negative), so ``hi`` is then
-        within ``rtol`` of every certifiable gamma. The certificate records
-        ``gamma_bracket = (lo, hi)`` and a note."""
+        then bisect (in log scale) until ``hi / lo <= 1 + rtol``, at most
+        ``_MAX_REFINE_SOLVES`` solves in all. Feasibility is monotone in gamma (a larger
+        gamma only makes (31)/(45) more negative), so ``hi`` is then within ``rtol`` of
+        every certifiable gamma. The certificate records ``gamma_bracket = (lo, hi)``,
+        ``gamma_rtol`` and ``gamma_rtol_reached`` (False when the cap stopped the
+        refinement first) and a note."""
         _, _, sdata = variant
         fixed = SDPSpec(sdata, self.theorem, True, False, epsilon is None, "design",
                         region=_spec_region(region))
@@ -517,14 +519,18 @@ class UIODesignProblem:
             else:
                 hi, best = g, cand
         cert = best.certificate
+        reached = lo is not None and hi <= lo * (1 + rtol)
         if lo is None:
             note = (f"gamma refinement: every probe down to {hi:.6g} was certified "
-                    f"({solves} fixed-gamma solves; the cap was reached)")
+                    f"({solves} fixed-gamma solves; the cap was reached before the "
+                    f"tolerance {rtol:.2%})")
         else:
             note = (f"gamma refined over {solves} fixed-gamma solves from {first:.6g}: "
                     f"certified {hi:.6g}, not certifiable at {lo:.6g} (relative gap "
-                    f"{hi / lo - 1:.2%}, tolerance {rtol:.2%})")
-        best.certificate = replace(cert, gamma_bracket=(lo, hi),
+                    f"{hi / lo - 1:.2%}, tolerance {rtol:.2%}"
+                    + ("" if reached else "; the cap of solves was reached first") + ")")
+        best.certificate = replace(cert, gamma_bracket=(lo, hi), gamma_rtol=rtol,
+                                   gamma_rtol_reached=reached,
                                    notes=obs.certificate.notes + (note,))
         return best
 
@@ -633,7 +639,9 @@ def design_uio(sys, Fs=None, Dd=None, *, region=None, gamma=None, lipschitz=None
         Relative tolerance of the minimised gamma (default 0.01): after the first
         certified point, fixed-gamma feasibility solves bisect until the certified gamma
         is within ``gamma_rtol`` of the smallest gamma the back-end can certify; the
-        bracket is in ``certificate.gamma_bracket``. ``None`` keeps the first certified
+        bracket is in ``certificate.gamma_bracket``. The refinement stops after 40
+        fixed-gamma solves; ``certificate.gamma_rtol_reached`` says whether it reached
+        the tolerance by then (False: gamma is certified, but only the bracket is known). ``None`` keeps the first certified
         point (one solve, but its gamma may be far from the optimum).
     max_iters, time_limit : optional
         Solver iteration limit and time budget per solve (seconds).

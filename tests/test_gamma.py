@@ -54,15 +54,7 @@ def test_refinement_recovers_from_an_inflated_first_point(two_sensor_sys, monkey
     gamma); the refinement must bring it back within the tolerance."""
     region = sftc.Disk(0.5, 0.45)
     best = sftc.design_uio(two_sensor_sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD, region=region)
-    orig = backends.CvxpyBackend.solve
-
-    def inflated(self, spec, **kw):
-        res = orig(self, spec, **kw)
-        if spec.gamma_free and res["gamma"] is not None:
-            res = dict(res, gamma=10 * res["gamma"], status="optimal_inaccurate")
-        return res
-
-    monkeypatch.setattr(backends.CvxpyBackend, "solve", inflated)
+    _inflate_first_point(monkeypatch)
     first = sftc.design_uio(two_sensor_sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD, region=region,
                             gamma_rtol=None)
     assert first.gamma == pytest.approx(10 * best.gamma, rel=1e-6)
@@ -165,3 +157,66 @@ def test_picos_solver_error_is_a_failed_attempt(monkeypatch):
 def test_gamma_rtol_validated(two_sensor_sys):
     with pytest.raises(ValueError, match="gamma_rtol must be a finite positive number"):
         sftc.design_uio(two_sensor_sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD, gamma_rtol=0.0)
+
+
+def _inflate_first_point(monkeypatch, factor=10.0):
+    """The minimisation stops (optimal_inaccurate) at ``factor`` times its gamma."""
+    orig = backends.CvxpyBackend.solve
+
+    def inflated(self, spec, **kw):
+        res = orig(self, spec, **kw)
+        if spec.gamma_free and res["gamma"] is not None:
+            res = dict(res, gamma=factor * res["gamma"], status="optimal_inaccurate")
+        return res
+
+    monkeypatch.setattr(backends.CvxpyBackend, "solve", inflated)
+
+
+@pytest.mark.parametrize("cap", [3, 10])
+def test_refinement_stopped_at_its_cap_reports_a_true_bracket(two_sensor_sys, monkeypatch,
+                                                              cap):
+    """From a first point 10x the optimum, the step-down phase needs about 8 solves
+    (log 10 / log 1.01 = 231 = 2^8 - 1 steps of 1 %, doubling): a cap of 3 stops it with
+    every probe certified (no lower end), a cap of 10 in the bisection with a gap above
+    the tolerance. The certificate must say so, and its bracket must hold: ``hi`` is the
+    certified gamma; ``lo`` is below the smallest gamma the full refinement certifies
+    (an independent run with the default cap), and a design at ``lo`` is refused."""
+    import sftc.design as design
+
+    region = sftc.Disk(0.5, 0.45)
+    kw = dict(Fs=TWO_SENSOR_FS, Dd=PAPER_DD, region=region)
+    full = sftc.design_uio(two_sensor_sys, gamma_rtol=1e-3, **kw)
+    assert full.certificate.gamma_rtol_reached is True
+    f_lo, f_hi = full.certificate.gamma_bracket
+    _inflate_first_point(monkeypatch)
+    monkeypatch.setattr(design, "_MAX_REFINE_SOLVES", cap)
+    obs = sftc.design_uio(two_sensor_sys, **kw)
+    cert = obs.certificate
+    assert cert.ok and cert.gamma_rtol == 0.01 and cert.gamma_rtol_reached is False
+    lo, hi = cert.gamma_bracket
+    assert hi == obs.gamma == cert.gamma
+    assert "NOT within" in str(cert) and "cap" in " ".join(cert.notes)
+    assert cert.as_dict()["gamma_rtol_reached"] is False
+    if cap == 3:
+        # 1 + 2 + 4 steps of log(1.01): hi = 10 x first / 1.01^7, still far above
+        assert lo is None and hi > 5 * f_hi
+        assert "none found" in str(cert)
+    else:
+        assert lo is not None and hi > lo * 1.01  # a gap above the tolerance
+        # a true bracket of the smallest certifiable gamma (within the accuracy of the
+        # full refinement's own bracket, 0.1 %)
+        assert lo <= f_hi and hi >= f_lo
+        with pytest.raises(sftc.InfeasibleDesignError):
+            sftc.design_uio(two_sensor_sys, gamma=lo, **kw)
+
+
+def test_refinement_within_its_cap_says_the_tolerance_holds(two_sensor_sys):
+    obs = sftc.design_uio(two_sensor_sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD,
+                          region=sftc.Disk(0.5, 0.45))
+    cert = obs.certificate
+    lo, hi = cert.gamma_bracket
+    assert cert.gamma_rtol == 0.01 and cert.gamma_rtol_reached is (hi <= lo * 1.01)
+    assert cert.gamma_rtol_reached and "within 1.00%" in str(cert)
+    fixed = sftc.design_uio(two_sensor_sys, Fs=TWO_SENSOR_FS, Dd=PAPER_DD,
+                            region=sftc.Disk(0.5, 0.45), gamma=2 * obs.gamma)
+    assert fixed.certificate.gamma_rtol is None and fixed.certificate.gamma_rtol_reached is None

@@ -94,6 +94,15 @@ class Certificate:
         certified gamma, ``lo`` the largest gamma at which a fixed-gamma solve could not
         be certified (``None`` when no such gamma was found). None when gamma was fixed
         or not refined.
+    gamma_rtol : float or None
+        The relative tolerance the refinement was asked for (``gamma_rtol`` of
+        :func:`sftc.design_uio`); None when gamma was fixed or not refined.
+    gamma_rtol_reached : bool or None
+        Whether the refinement reached it, ``hi <= lo (1 + gamma_rtol)``: then gamma is
+        within ``gamma_rtol`` of the smallest certifiable gamma. False when it stopped at
+        its cap of fixed-gamma solves first (the bracket says how far it got: the
+        smallest certifiable gamma lies in ``[lo, hi]``, or below ``hi`` when ``lo`` is
+        None). None when gamma was fixed or not refined.
     backend, solver, status : str
         Where the numbers came from; ``status`` is information only.
     solve_time : float
@@ -143,6 +152,8 @@ class Certificate:
     failures: tuple = ()
     notes: tuple = ()
     gamma_bracket: object = None
+    gamma_rtol: object = None
+    gamma_rtol_reached: object = None
 
     def as_dict(self):
         """Plain-Python summary (JSON friendly; poles as [real, imag] pairs).
@@ -174,7 +185,20 @@ class Certificate:
             "failures": list(self.failures),
             "notes": list(self.notes),
             "gamma_bracket": None if self.gamma_bracket is None else list(self.gamma_bracket),
+            "gamma_rtol": self.gamma_rtol,
+            "gamma_rtol_reached": self.gamma_rtol_reached,
         }
+
+    def _gamma_text(self):
+        """gamma and, after a refinement, its bracket and whether the tolerance held."""
+        if self.gamma is None or self.gamma_bracket is None or self.gamma_rtol is None:
+            return f"gamma {self.gamma}"
+        lo, hi = self.gamma_bracket
+        lo_txt = "none found" if lo is None else f"{lo:.4g}"
+        held = ("within" if self.gamma_rtol_reached else
+                "NOT within (the refinement stopped at its cap of solves)")
+        return (f"gamma {self.gamma:.6g} (not certifiable at {lo_txt}; {held} "
+                f"{self.gamma_rtol:.2%} of the smallest certifiable gamma)")
 
     def __str__(self):
         head = "certified" if self.ok else "NOT certified: " + "; ".join(self.failures)
@@ -182,7 +206,7 @@ class Certificate:
         return (f"Certificate({head}; LMI max eig (equilibrated) {eigs or 'none'}; "
                 f"P min eig {self.P_min_eig:.3g}, cond(P) {self.cond_P:.3g}; "
                 f"pole distance {self.pole_distance:.4g} of {self.region}; "
-                f"gamma {self.gamma}; {self.backend}/{self.solver} status {self.status!r})")
+                f"{self._gamma_text()}; {self.backend}/{self.solver} status {self.status!r})")
 
 
 def lmi_values(data, P, L1, *, region, gamma=None, epsilon=None, theorem=1,
