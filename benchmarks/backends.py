@@ -8,8 +8,10 @@ goes through :func:`sftc.design_uio` (diagnosis, scaling, certificate). A design
 certified when it returns an observer (which always carries a passed certificate); a
 refusal (:class:`sftc.InfeasibleDesignError`) counts as not certified, with its status.
 
-Writes ``docs/results/backends.md`` (included by the Solvers page of the documentation)
-and ``docs/results/backends.json``.
+Writes ``benchmarks/results/backends.json`` (one row per back-end and solver, each with
+the date, machine and package versions of its measurement; a run with ``--solvers``
+replaces the rows it measured and keeps the others) and, from all its rows,
+``docs/results/backends.md`` (included by the Solvers page of the documentation).
 
 Every solve runs with the back-end's iteration limit and ``--time-limit`` seconds (CVXOPT has
 no time limit: only its iteration limit applies). The files are rewritten after each
@@ -17,13 +19,15 @@ back-end, so an interrupted run keeps the back-ends it finished.
 
 Usage: python benchmarks/backends.py [--designs N] [--seed S] [--time-limit S]
                                      [--solvers cvxpy/CLARABEL,picos/CVXOPT] [--out DIR]
+                                     [--results FILE]
 """
 
 import argparse
 import collections
 import json
-import platform
+import os
 import statistics
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -33,6 +37,9 @@ import numpy as np
 
 import sftc
 from sftc.lmi.backends import SOLVERS
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -72,6 +79,9 @@ def installed():
 
 
 def run(n_designs, seed, time_limit=60.0, only=None, on_row=None):
+    """Design the same ``n_designs`` random requests on every installed back-end (or
+    those in ``only``); one row per back-end, passed to ``on_row(rows)`` as each
+    finishes."""
     rng = np.random.default_rng(seed)
     requests = [random_design(rng) for _ in range(n_designs)]
     rows = []
@@ -80,12 +90,12 @@ def run(n_designs, seed, time_limit=60.0, only=None, on_row=None):
             continue
         statuses, refused, times = collections.Counter(), collections.Counter(), []
         ok = 0
-        for sys, Fs, Dd, region in requests:
+        for plant, Fs, Dd, region in requests:
             t0 = time.perf_counter()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 try:
-                    obs = sftc.design_uio(sys, Fs=Fs, Dd=Dd, region=region,
+                    obs = sftc.design_uio(plant, Fs=Fs, Dd=Dd, region=region,
                                           backend=backend, solver=solver,
                                           time_limit=time_limit)
                 except sftc.InfeasibleDesignError as exc:
@@ -95,10 +105,12 @@ def run(n_designs, seed, time_limit=60.0, only=None, on_row=None):
                     statuses[obs.certificate.status] += 1
             times.append(time.perf_counter() - t0)
         rows.append({"backend": backend, "solver": solver, "designs": n_designs,
+                     "seed": seed, "time_limit": time_limit,
                      "certified": ok, "accepted_status": dict(statuses),
                      "refused_status": dict(refused),
                      "median_ms": 1e3 * statistics.median(times),
-                     "max_ms": 1e3 * max(times)})
+                     "max_ms": 1e3 * max(times), "elapsed_s": sum(times),
+                     "machine": _results.machine()})
         print(f"{backend}/{solver}: {ok}/{n_designs} certified, "
               f"median {rows[-1]['median_ms']:.0f} ms", flush=True)
         if on_row is not None:
@@ -106,9 +118,15 @@ def run(n_designs, seed, time_limit=60.0, only=None, on_row=None):
     return rows
 
 
-def markdown(rows, seed, elapsed, time_limit):
+def markdown(rows):
+    """The table of docs/results/backends.md, from the rows of the results file."""
     def counts(d):
         return ", ".join(f"{k} {v}" for k, v in sorted(d.items())) or "-"
+
+    def when(r):
+        m = r.get("machine") or {}
+        return (f"{m['date'][:10]}, Python {m['python']}, {m['cpu_count']} cpus"
+                if m else r.get("measured", "?"))
 
     lines = [
         "| back-end / solver | certified | status of the accepted solves | refused (status) "
@@ -120,11 +138,27 @@ def markdown(rows, seed, elapsed, time_limit):
             f"| {r['backend']} / {r['solver']} | {r['certified']} of {r['designs']} "
             f"| {counts(r['accepted_status'])} | {counts(r['refused_status'])} "
             f"| {r['median_ms']:.0f} / {r['max_ms']:.0f} ms |")
-    lines += ["", f"{rows[0]['designs'] if rows else 0} random designs, seed {seed}, a time "
-              f"limit of {time_limit:g} s per solve; sftc {sftc.__version__}, Python "
-              f"{platform.python_version()}, measured in {elapsed:.0f} s on a shared machine "
-              "(`python benchmarks/backends.py`; times vary with the load, rates do not)."]
+    runs = collections.OrderedDict()
+    for r in rows:
+        key = (r["designs"], r["seed"], r["time_limit"], when(r))
+        runs.setdefault(key, []).append(f"{r['backend']}/{r['solver']}")
+    lines.append("")
+    for (designs, seed, limit, date), names in runs.items():
+        lines.append(f"- {', '.join(names)}: {designs} random designs, seed {seed}, a time "
+                     f"limit of {limit:g} s per solve; measured {date}.")
+    lines += ["", "Measured on a shared machine (`python benchmarks/backends.py`; times vary "
+              "with the load, rates do not); the rows are in `benchmarks/results/"
+              "backends.json`."]
     return "\n".join(lines) + "\n"
+
+
+def merge(old, new):
+    """The rows of ``old`` with those of ``new`` replacing the same back-end/solver, in
+    the order of :data:`sftc.lmi.backends.SOLVERS`."""
+    order = [(b, s) for b, ss in SOLVERS.items() for s in ss]
+    by = {(r["backend"], r["solver"]): r for r in old}
+    by.update({(r["backend"], r["solver"]): r for r in new})
+    return [by[k] for k in sorted(by, key=lambda k: order.index(k) if k in order else 99)]
 
 
 def main(argv=None):
@@ -135,19 +169,20 @@ def main(argv=None):
                     help="seconds per solve (default 60, the back-ends' default)")
     ap.add_argument("--solvers", default="",
                     help="comma-separated backend/solver pairs (default: every installed)")
-    ap.add_argument("--out", default=str(ROOT / "docs" / "results"))
+    ap.add_argument("--out", default=str(ROOT / "docs" / "results"),
+                    help="directory of backends.md (default docs/results)")
+    _results.add_argument(ap, "backends")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     only = {s.strip() for s in args.solvers.split(",") if s.strip()}
-    t0 = time.perf_counter()
+    file = _results.path(args, argv, "backends")
+    old = json.loads(Path(file).read_text())["rows"] if file and os.path.exists(file) else []
 
     def write(rows):
-        elapsed = time.perf_counter() - t0
-        (out / "backends.json").write_text(json.dumps(
-            {"seed": args.seed, "time_limit": args.time_limit, "elapsed_s": elapsed,
-             "rows": rows}, indent=1) + "\n")
-        (out / "backends.md").write_text(markdown(rows, args.seed, elapsed, args.time_limit))
+        rows = merge(old, rows)
+        _results.write(file, {"rows": rows})
+        (out / "backends.md").write_text(markdown(rows))
 
     rows = run(args.designs, args.seed, args.time_limit, only, on_row=write)
     write(rows)

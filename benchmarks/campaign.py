@@ -19,7 +19,10 @@ and writes their Markdown tables, JSON summaries, per-run CSV files and the plot
 The tables of docs/results/benchmark.md are copied from ``<out>/benchmark_default.md``
 and ``<out>/benchmark_noise_free.md``; the plots go to
 ``<static>/benchmark_fault_rmse.png``, ``benchmark_detection_delay.png`` and
-``benchmark_trajectories.png``. About 3 minutes on 2 cores (the default campaign 2.2).
+``benchmark_trajectories.png``. The runs, failures, wall times and the cost table of each
+campaign go to ``benchmarks/results/campaign.json`` (with the machine; ``--results``);
+the metrics are in ``<out>/benchmark_<name>.json``. About 3 minutes on 2 cores (the
+default campaign 2.2).
 """
 
 import argparse
@@ -32,6 +35,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 from sftc import campaign as cp
 from sftc.benchmark import cost_table, write_plots
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402
 
 
 def run(campaign, workers, results=None):
@@ -67,7 +73,9 @@ def report(name, campaign, res, wall, workers, out, with_cost=True):
                   extra={"wall_s": wall, "workers": workers, "estimator_cost_us": cost,
                          "runs": []})  # the runs are in the CSV file
     print(open(path).read())
-    return path
+    return {"runs": len(res), "failed": len(res.failures()), "wall_s": wall,
+            "workers": workers, "estimator_cost_us": cost,
+            "summary": os.path.join(out, f"benchmark_{name}.json")}
 
 
 def _jsonl(folder, name):
@@ -87,14 +95,16 @@ def main(argv=None):
     p.add_argument("--results", metavar="DIR",
                    help="keep each campaign's runs in DIR/<name>.jsonl as they finish "
                    "(sftc.results); a rerun resumes them")
+    _results.add_argument(p, "campaign")
     args = p.parse_args(argv)
+    measured = {}
     os.makedirs(args.out, exist_ok=True)
     os.makedirs(args.static, exist_ok=True)
     seeds = tuple(range(args.runs))
     if args.only in (None, "default"):
         c = cp.Campaign(seeds=seeds)
         res, wall = run(c, args.workers, _jsonl(args.results, "default"))
-        report("default", c, res, wall, args.workers, args.out)
+        measured["default"] = report("default", c, res, wall, args.workers, args.out)
         with tempfile.TemporaryDirectory() as tmp:
             for path in write_plots(res, c, tmp):
                 shutil.copy(path, os.path.join(args.static,
@@ -103,7 +113,9 @@ def main(argv=None):
         c = cp.Campaign(configs=("paper",), estimators=("uio", "ekf", "none"), seeds=seeds,
                         measurement_noise=0.0)
         res, wall = run(c, args.workers, _jsonl(args.results, "noise_free"))
-        report("noise_free", c, res, wall, args.workers, args.out, with_cost=False)
+        measured["noise_free"] = report("noise_free", c, res, wall, args.workers, args.out,
+                                        with_cost=False)
+    _results.write(_results.path(args, argv, "campaign"), {"campaigns": measured})
     return 0
 
 

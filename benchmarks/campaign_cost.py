@@ -29,8 +29,11 @@ and prints / writes (``--json``)
   and step (the ``us_per_step`` of the results, the mean over the runs of the best
   repetition of ``all``).
 
+The numbers go to ``benchmarks/results/campaign_cost.json`` (with the machine;
+``--results``).
+
 Usage: python benchmarks/campaign_cost.py [--runs 10] [--reps 2] [--t-final 4]
-                                          [--json FILE]
+                                          [--json FILE] [--results FILE]
 
 About 5 minutes on 2 cores with the defaults (mostly the ``all`` campaign).
 """
@@ -38,13 +41,15 @@ About 5 minutes on 2 cores with the defaults (mostly the ``all`` campaign).
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 
 import numpy as np
 
 from sftc import campaign as cp
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402
 
 CAMPAIGNS = {"all": cp.ESTIMATORS, "linear": ("uio", "ekf", "ukf", "none"),
              "none": ("none",), **{e: (e,) for e in cp.ESTIMATORS if e != "none"}}
@@ -133,16 +138,15 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=10, help="seeds per fault (default 10)")
     ap.add_argument("--reps", type=int, default=2, help="repetitions of each campaign")
     ap.add_argument("--t-final", type=float, default=4.0, help="run length, s (default 4)")
-    ap.add_argument("--json", help="write the numbers to this file")
+    ap.add_argument("--json", help="also write the numbers to this file")
+    _results.add_argument(ap, "campaign_cost")
     args = ap.parse_args(argv)
     out = measure(args.runs, args.reps, args.t_final)
-    out["machine"] = dict(python=sys.version.split()[0], platform=platform.platform(),
-                          cpus=os.cpu_count(), date=time.strftime("%Y-%m-%d %H:%M UTC",
-                                                                  time.gmtime()))
     print(table(out))
+    doc = _results.write(_results.path(args, argv, "campaign_cost"), out)
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=2)
+            json.dump(doc, fh, indent=2)
     return out
 
 

@@ -9,14 +9,16 @@ half with a disturbance; seeds 0..N-1) and reports the certification rate, the t
 design and, with a disturbance, how far the first certified gamma was above the refined
 one.
 
+Results: ``benchmarks/results/design.json`` (``design_random.json`` with ``--random``).
+
 Usage: python benchmarks/design.py [--repeats N] [--json FILE] [--random N [--solver S]]
+                                   [--results FILE]
 """
 
 import argparse
 import os
 import sys
 import json
-import platform
 import statistics
 import time
 
@@ -28,6 +30,9 @@ import sftc
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
 from random_problems import random_problem as _tests_problem  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402
 
 A = np.array([[1.0, 0.001, 0.0], [0.0, 0.9998, 0.0005], [0.0, -0.2911, 0.2311]])
 B = np.array([[0.02], [0.0], [0.0]])
@@ -105,29 +110,49 @@ def random_designs(count, solver):
             for note in obs.certificate.notes:
                 if note.startswith("gamma refined over"):
                     first = float(note.split(" from ")[1].split(":")[0])
-            rows.append((seed, ok, time.perf_counter() - t0, obs.gamma, first, solves))
+            rows.append(dict(seed=seed, certified=bool(ok), s=time.perf_counter() - t0,
+                             gamma=obs.gamma, first_gamma=first, solves=solves,
+                             gamma_rtol_reached=obs.certificate.gamma_rtol_reached))
         except sftc.UIODesignError:
-            rows.append((seed, False, time.perf_counter() - t0, None, None, None))
-    cert = sum(r[1] for r in rows)
-    times = [r[2] for r in rows]
-    infl = [r[4] / r[3] for r in rows if r[3] is not None and r[4] is not None]
-    solves = [r[5] for r in rows if r[5] is not None]
-    print(f"{solver}: {cert}/{count} certified; median {statistics.median(times) * 1e3:.0f} ms "
-          f"per design (max {max(times):.2f} s); median {statistics.median(solves):.0f} solves; "
-          f"first certified gamma / refined gamma: median {statistics.median(infl):.4f}, "
-          f"max {max(infl):.4g} ({sum(i > 1.011 for i in infl)} of {len(infl)} above 1.1 %)")
-    return rows
+            rows.append(dict(seed=seed, certified=False, s=time.perf_counter() - t0,
+                             gamma=None, first_gamma=None, solves=None,
+                             gamma_rtol_reached=None))
+    times = [r["s"] for r in rows]
+    infl = [r["first_gamma"] / r["gamma"] for r in rows
+            if r["gamma"] is not None and r["first_gamma"] is not None]
+    solves = [r["solves"] for r in rows if r["solves"] is not None]
+    refined = [r for r in rows if r["gamma_rtol_reached"] is not None]
+    summary = dict(
+        solver=solver, designs=count, certified=sum(r["certified"] for r in rows),
+        median_s=statistics.median(times), max_s=max(times),
+        median_solves=statistics.median(solves), refined=len(refined),
+        gamma_rtol_reached=sum(bool(r["gamma_rtol_reached"]) for r in refined),
+        first_over_refined_median=statistics.median(infl) if infl else None,
+        first_over_refined_max=max(infl) if infl else None,
+        first_above_1p1_percent=sum(i > 1.011 for i in infl))
+    print(f"{solver}: {summary['certified']}/{count} certified; median "
+          f"{summary['median_s'] * 1e3:.0f} ms per design (max {summary['max_s']:.2f} s); "
+          f"median {summary['median_solves']:.0f} solves; gamma refined to the tolerance "
+          f"in {summary['gamma_rtol_reached']} of {len(refined)}; first certified gamma / "
+          f"refined gamma: median {summary['first_over_refined_median']:.4f}, max "
+          f"{summary['first_over_refined_max']:.4g} ({summary['first_above_1p1_percent']} "
+          f"of {len(infl)} above 1.1 %)")
+    return summary, rows
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--json", metavar="FILE")
     ap.add_argument("--random", type=int, metavar="N", help="N random designs instead")
     ap.add_argument("--solver", default="CLARABEL")
+    _results.add_argument(ap, "design", ", design_random.json with --random")
     args = ap.parse_args(argv)
     if args.random:
-        return random_designs(args.random, args.solver)
+        summary, rows = random_designs(args.random, args.solver)
+        _results.write(_results.path(args, argv, "design_random"),
+                       {"summary": summary, "rows": rows})
+        return rows
     sftc_design(), bare_cvxpy()  # warm up imports and caches
     ts, tb, tf = [], [], []
     for _ in range(args.repeats):
@@ -137,8 +162,7 @@ def main(argv=None):
     med_s, med_b, med_f = statistics.median(ts), statistics.median(tb), statistics.median(tf)
     per_point = sweep()
     out = {
-        "machine": f"{platform.machine()} {platform.processor()} python {platform.python_version()}",
-        "date": time.strftime("%Y-%m-%d"),
+        "repeats": args.repeats,
         "design_uio_s": med_s, "bare_cvxpy_s": med_b,
         "design_vs_bare_cvxpy": med_s / med_b,
         "design_first_solve_s": med_f, "design_first_solve_vs_bare_cvxpy": med_f / med_b,
@@ -157,7 +181,8 @@ def main(argv=None):
     print(f"| gamma: sftc (certified={ok}) / bare ({st}) | {g_sftc:.4g} / {g_bare:.4g} |")
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=2)
+            json.dump(dict(out, machine=_results.machine()), fh, indent=2)
+    _results.write(_results.path(args, argv, "design"), out)
     return out
 
 

@@ -26,13 +26,16 @@ Keys written by ``--json FILE``:
 - ``design_vs_bare_cvxpy``: ``design_uio`` time divided by a bare cvxpy+CLARABEL solve of
   the same LMIs (goal <= 1.5), and the time per point of a 20-point region sweep.
 
-Usage: python benchmarks/speed.py [--json FILE] [--quick]
+Every run of the measurements is kept in ``benchmarks/results/speed.json`` (``--runs``
+independent runs, default 3, with the machine and package versions); the README's
+Performance table is generated from it (``benchmarks/figures.py``).
+
+Usage: python benchmarks/speed.py [--runs 3] [--quick] [--json FILE] [--results FILE]
 """
 
 import argparse
 import json
 import os
-import platform
 import statistics
 import sys
 import time
@@ -49,6 +52,7 @@ from sftc.casestudy import THRESHOLD
 from sftc.simulate import LinearPlant, simulate_closed_loop
 
 sys.path.insert(0, os.path.dirname(__file__))
+import _results  # noqa: E402
 import design as design_bench  # noqa: E402
 
 
@@ -199,15 +203,10 @@ def kalman_batch_section(out, reps):
         out[f"{name}_agreement"] = float(dev)
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--json", metavar="FILE")
-    ap.add_argument("--quick", action="store_true", help="fewer repeats, 200-run campaign")
-    args = ap.parse_args(argv)
-    reps = 3 if args.quick else 7
-    out = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, python "
-                      f"{platform.python_version()}, numpy {np.__version__}",
-           "date": time.strftime("%Y-%m-%d")}
+def measure(quick=False):
+    """One run of every measurement; returns its keys (see the module docstring)."""
+    reps = 3 if quick else 7
+    out = {}
     cfg, sc = paper_inputs()
     T = sc.timepts.size
 
@@ -215,9 +214,11 @@ def main(argv=None):
     sftc_loop(cfg, sc)  # compile / warm up
     t_sftc, _, res = best_of(lambda: sftc_loop(cfg, sc), reps)
     loop, x0, U = python_control_loop(cfg, sc)
-    t0 = time.perf_counter()
-    pc = ct.input_output_response(loop, sc.timepts, U, X0=x0)
-    t_pc = time.perf_counter() - t0
+    # the same warm-up and best-of-N as sftc's side: a first call (python-control's
+    # interconnect caches, numpy's first calls), then the best of `reps` timed calls
+    ct.input_output_response(loop, sc.timepts, U, X0=x0)
+    t_pc, _, pc = best_of(lambda: ct.input_output_response(loop, sc.timepts, U, X0=x0),
+                          reps)
     dev = max(np.abs(pc.outputs[0] - res.position[0]).max(),
               np.abs(pc.outputs[1] - res.shat[0, 0]).max(),
               np.abs(pc.outputs[2] - res.control[0]).max())
@@ -253,13 +254,13 @@ def main(argv=None):
     out["closed_loop_numba_reference_s"] = t_nb
 
     # --- campaign ----------------------------------------------------------------
-    Ncamp = 200 if args.quick else 1000
+    Ncamp = 200 if quick else 1000
     for N in (1, 10, 100, 16, Ncamp):
         loop_inputs(sc, N)  # drawn before timing
     sftc_loop(cfg, sc, N=16, record=CAMPAIGN_RECORD)  # compile the parallel kernel
     sftc_loop(cfg, sc, N=16)
     t_camp, _, _ = best_of(lambda: sftc_loop(cfg, sc, N=Ncamp, record=CAMPAIGN_RECORD),
-                           1 if args.quick else 2)
+                           1 if quick else 2)
     t_full, _, _ = best_of(lambda: sftc_loop(cfg, sc, N=Ncamp), 1)
     out["campaign_ns_per_run_step_all_signals"] = t_full / (Ncamp * T) * 1e9
     out["campaign_runs"] = Ncamp
@@ -337,7 +338,7 @@ def main(argv=None):
     kalman_batch_section(out, reps)
 
     # --- design ----------------------------------------------------------------------
-    d = design_bench.main(["--repeats", "5" if args.quick else "11"])
+    d = design_bench.main(["--repeats", "5" if quick else "11"])
     out["design_vs_bare_cvxpy"] = d["design_vs_bare_cvxpy"]
     out["design_sweep_s_per_point"] = d["sweep_s_per_point"]
 
@@ -367,10 +368,29 @@ def main(argv=None):
           f"{out['design_sweep_s_per_point'] * 1e3:.1f} ms per point) | <= 1.5 |")
     print("| ns per run-step by runs | " + ", ".join(f"N={k}: {v:.0f}" for k, v in growth.items()) + " | |")
     print("| ns per step by state dimension n | " + ", ".join(f"n={k}: {v:.0f}" for k, v in dims.items()) + " | |")
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", metavar="FILE", help="also write the last run's keys here")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, 200-run campaign")
+    ap.add_argument("--runs", type=int, default=3,
+                    help="independent runs of every measurement (default 3; the results "
+                         "file keeps each run, the README gives their range)")
+    _results.add_argument(ap, "speed")
+    args = ap.parse_args(argv)
+    if args.runs < 1:
+        ap.error(f"--runs must be a positive integer; found {args.runs}")
+    runs = []
+    for i in range(args.runs):
+        print(f"\n## run {i + 1} of {args.runs}", flush=True)
+        runs.append(measure(args.quick))
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=2)
-    return out
+            json.dump(dict(runs[-1], machine=_results.machine()), fh, indent=2)
+    _results.write(_results.path(args, argv, "speed"), {"quick": args.quick, "runs": runs})
+    return runs[-1]
 
 
 if __name__ == "__main__":

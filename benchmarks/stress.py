@@ -11,12 +11,13 @@ reports per amplitude and fault the failed runs and the integrator's step-size r
 
     python benchmarks/stress.py [--seeds 20] [--amplitudes 0.0045,3,6,9.1]
                                 [--t-final 4] [--substeps 8] [--estimators uio,none]
-                                [--json FILE]
+                                [--json FILE] [--results FILE]
 
 ``--estimators ekf-nl,ukf-nl`` stresses the filters on the plant's model instead (their
 model's own sub-steps and refinements are not counted as the plant's retries).
 
-Runs are simulated in this process (the retry counters live in the plants of the
+The totals and rows go to ``benchmarks/results/stress.json`` (with the machine;
+``--results``). Runs are simulated in this process (the retry counters live in the plants of the
 campaign's configurations). The defaults take about 10 minutes on one idle core. The
 small version of this campaign is the test ``tests/test_mmp_plant.py::
 test_stress_campaign_completes``.
@@ -24,11 +25,15 @@ test_stress_campaign_completes``.
 
 import argparse
 import json
+import os
 import sys
 import time
 import warnings
 
 from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, _configuration, run_campaign
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402
 
 CONFIGS = ("dual-sensor", "paper-mismatch")
 ESTIMATORS = ("uio", "none")
@@ -84,7 +89,8 @@ def main(argv=None):
     ap.add_argument("--substeps", type=int, default=8)
     ap.add_argument("--estimators", default=",".join(ESTIMATORS),
                     help="estimators, comma-separated (default uio,none)")
-    ap.add_argument("--json", help="write the rows and the totals to this file")
+    ap.add_argument("--json", help="also write the rows and the totals to this file")
+    _results.add_argument(ap, "stress")
     args = ap.parse_args(argv)
     amplitudes = tuple(float(a) for a in args.amplitudes.split(","))
     warnings.simplefilter("ignore")  # solver notes of the configurations' designs
@@ -104,9 +110,10 @@ def main(argv=None):
     print(f"total: {runs} runs, {failed} failed, {retries} retries "
           f"({total['retries_per_1000_run_steps']:.3g} per 1000 run-steps), "
           f"{total['wall_s']:.0f} s")
+    doc = _results.write(_results.path(args, argv, "stress"), {"total": total, "rows": rows})
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"total": total, "rows": rows}, fh, indent=1, default=float)
+            json.dump(doc, fh, indent=1, default=float)
     return 1 if failed else 0
 
 

@@ -18,8 +18,9 @@ disturbance, 2 um noise; writes
     python benchmarks/triplex_campaign.py [--out docs/results] [--static docs/_static]
                                           [--runs 20]
 
-In-process (the fault-free fault is a function of this script), about 3 minutes on one
-core.
+The runs, failures and the wall time go to ``benchmarks/results/triplex_campaign.json``
+(with the machine; ``--results``). In-process (the fault-free fault is a function of
+this script), about 3 minutes on one core.
 """
 
 import argparse
@@ -32,6 +33,9 @@ import numpy as np
 from sftc import campaign as cp
 from sftc.benchmark import write_roc
 from sftc.faults import FaultSignal
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402
 
 
 def no_fault(timepts, seed):
@@ -49,6 +53,7 @@ def main(argv=None):
     p.add_argument("--out", default=os.path.join("docs", "results"))
     p.add_argument("--static", default=os.path.join("docs", "_static"))
     p.add_argument("--runs", type=int, default=20)
+    _results.add_argument(p, "triplex_campaign")
     args = p.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     os.makedirs(args.static, exist_ok=True)
@@ -86,6 +91,10 @@ def main(argv=None):
     print(open(path).read())
     print("wrote", write_roc(c, os.path.join(args.static, "benchmark_roc.png"),
                              fault="small-bias"))
+    _results.write(_results.path(args, argv, "triplex_campaign"), {
+        "runs": len(res), "failed": len(res.failures()), "wall_s": wall, "seeds": args.runs,
+        "faulty_sensor_counts": sensors.tolist(),
+        "summary": os.path.join(args.out, "triplex_campaign.json")})
     return 0
 
 
