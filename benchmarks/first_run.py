@@ -9,7 +9,9 @@ virtual environment there and times, one after the other,
    numba compiles every kernel the case study uses and caches it on disk;
 3. the same command again (the compiled kernels come from numba's cache).
 
-Writes ``benchmarks/results/first_run.json`` (the three wall times, with the machine)
+Writes ``benchmarks/results/first_run.json`` (the three wall times, the parts of each run
+that ``sftc reproduce`` reports -- the case study, the rest being the Theorem-2 analysis
+and the figures -- with the machine and the fresh venv's package versions)
 and copies the first run's ``results.json`` to ``benchmarks/results/reproduce.json``:
 the case-study numbers of the README are generated from it (``benchmarks/figures.py``).
 
@@ -20,6 +22,7 @@ Usage: python benchmarks/first_run.py [--python python3] [--keep DIR] [--results
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -34,12 +37,19 @@ COMMAND = "sftc reproduce --out sftc-reproduce --json sftc-reproduce/results.jso
 
 
 def timed(cmd, cwd, env):
-    """Run ``cmd`` (a shell command) and return its wall time in seconds; raise on a
-    non-zero exit."""
+    """Run ``cmd`` (a shell command); return its wall time in seconds and its output;
+    raise on a non-zero exit."""
     t0 = time.perf_counter()
-    subprocess.run(cmd, shell=True, cwd=cwd, env=env, check=True,
-                   stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    done = subprocess.run(cmd, shell=True, cwd=cwd, env=env, check=True,
+                          stdout=subprocess.PIPE, text=True)
+    return time.perf_counter() - t0, done.stdout
+
+
+def parts(report):
+    """(whole, case study) seconds from the last line of ``sftc reproduce``'s report,
+    "Simulated in T s (case study C s)."; the rest of T is the Theorem-2 analysis."""
+    m = re.search(r"Simulated in ([0-9.]+) s \(case study ([0-9.]+) s\)", report)
+    return (float(m.group(1)), float(m.group(2))) if m else (None, None)
 
 
 def main(argv=None):
@@ -67,7 +77,7 @@ def main(argv=None):
     env.pop("PYTHONPATH", None)
     env.pop("NUMBA_CACHE_DIR", None)  # numba caches next to the installed package
     out = {"commit": commit, "command": COMMAND}
-    out["install_s"] = timed('python -m pip install -q ".[all]"', src, env)
+    out["install_s"], _ = timed('python -m pip install -q ".[all]"', src, env)
     code = ("import importlib.metadata as m, json; v = {}\n"
             f"for n in {_results.PACKAGES!r}:\n"
             "    try: v[n] = m.version(n)\n"
@@ -76,13 +86,18 @@ def main(argv=None):
     out["fresh_venv_packages"] = json.loads(subprocess.run(
         [os.path.join(venv, "bin", "python"), "-c", code], cwd=work, env=env, check=True,
         capture_output=True, text=True).stdout)
-    out["first_run_s"] = timed(COMMAND, src, env)
+    out["first_run_s"], text = timed(COMMAND, src, env)
+    whole, case = parts(text)
+    out["first_run_reported_s"], out["first_run_case_study_s"] = whole, case
     first = os.path.join(src, "sftc-reproduce", "results.json")
     keep = os.path.join(work, "first-results.json")
     shutil.copy(first, keep)
-    out["second_run_s"] = timed(COMMAND, src, env)
+    out["second_run_s"], text = timed(COMMAND, src, env)
+    whole, case = parts(text)
+    out["second_run_reported_s"], out["second_run_case_study_s"] = whole, case
     out["install_and_first_run_s"] = out["install_s"] + out["first_run_s"]
-    print(", ".join(f"{k} {v:.1f} s" for k, v in out.items() if k.endswith("_s")))
+    print(", ".join(f"{k} {v:.1f} s" for k, v in out.items()
+                    if k.endswith("_s") and v is not None))
     target = args.reproduce if args.reproduce is not None else (
         str(_results.RESULTS / "reproduce.json") if argv is None else "")
     if target:
