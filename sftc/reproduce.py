@@ -60,7 +60,7 @@ def register(sub):
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--no-theorem2", dest="theorem2", action="store_false",
                    help="skip the Theorem-2 analysis of the MMP (sftc.casestudy_theorem2; "
-                        "it steps the physical model for every Jacobian: minutes)")
+                        "it steps the physical model for every Jacobian: about 20 s)")
     p.set_defaults(func=main)
 
 

@@ -1,7 +1,9 @@
 """The README's statistical claims on the dual-sensor configuration, by Monte Carlo over
 10 seeds (0-9) on short records (1.5 s instead of the campaign's 4 s, so that the test
 stays cheap): the certified UIO has no false alarm and no missed detection, and the EKF's
-fault estimate is worse than the UIO's on a bias fault (README: 9-30 % worse)."""
+fault estimate is worse than the UIO's on a bias fault (README, from the default
+campaign: the UIO wins on bias by 1.1x; asserted here as a mean fault RMSE above 1.09x
+the UIO's, 1.1 at the README's precision, and worse on at least 8 of the 10 seeds)."""
 
 import numpy as np
 import pytest
