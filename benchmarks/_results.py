@@ -25,24 +25,29 @@ PACKAGES = ("sftc", "numpy", "scipy", "control", "cvxpy", "clarabel", "scs", "cv
 
 
 def machine():
-    """Date (UTC), cpu count, platform, Python and the versions of :data:`PACKAGES`
-    (None when not installed)."""
+    """Date (UTC), cpu count, load averages when written, platform, Python and the
+    versions of :data:`PACKAGES` (None when not installed)."""
     versions = {}
     for name in PACKAGES:
         try:
             versions[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             versions[name] = None
+    try:  # how busy the (shared) machine was: 1-, 5- and 15-minute load averages
+        load = [round(x, 2) for x in os.getloadavg()]
+    except (AttributeError, OSError):  # not on every platform
+        load = None
     return {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-            "cpu_count": os.cpu_count(), "platform": platform.platform(),
+            "cpu_count": os.cpu_count(), "loadavg": load, "platform": platform.platform(),
             "machine": platform.machine(), "python": platform.python_version(),
             "packages": versions}
 
 
-def add_argument(parser, name, note=""):
-    """The ``--results FILE`` option of a script (see :func:`path`)."""
+def add_argument(parser, name, note="", option="--results"):
+    """The ``--results FILE`` option of a script (see :func:`path`); ``option`` names it
+    otherwise where ``--results`` means something else (``campaign.py``)."""
     parser.add_argument(
-        "--results", metavar="FILE", default=None,
+        option, metavar="FILE", default=None, dest="results_file",
         help=f"write the results as JSON to FILE (run from the command line: default "
              f"benchmarks/results/{name}.json{note}; '' writes none)")
 
@@ -51,8 +56,8 @@ def path(args, argv, name):
     """Where to write: ``--results`` if given ('' for nowhere), else
     ``benchmarks/results/<name>.json`` when the script runs from the command line
     (``argv is None``), else nowhere."""
-    if args.results is not None:
-        return args.results or None
+    if args.results_file is not None:
+        return args.results_file or None
     return str(RESULTS / f"{name}.json") if argv is None else None
 
 

@@ -14,13 +14,14 @@ and writes their Markdown tables, JSON summaries, per-run CSV files and the plot
 
     python benchmarks/campaign.py [--out docs/results] [--static docs/_static]
                                   [--workers 2] [--runs 100] [--only default|noise-free]
-                                  [--results DIR]
+                                  [--results DIR] [--results-file FILE]
 
 The tables of docs/results/benchmark.md are copied from ``<out>/benchmark_default.md``
 and ``<out>/benchmark_noise_free.md``; the plots go to
 ``<static>/benchmark_fault_rmse.png``, ``benchmark_detection_delay.png`` and
 ``benchmark_trajectories.png``. The runs, failures, wall times and the cost table of each
-campaign go to ``benchmarks/results/campaign.json`` (with the machine; ``--results``);
+campaign go to ``benchmarks/results/campaign.json`` (with the machine;
+``--results-file``);
 the metrics are in ``<out>/benchmark_<name>.json``. About 3 minutes on 2 cores (the
 default campaign 2.2).
 """
@@ -95,7 +96,7 @@ def main(argv=None):
     p.add_argument("--results", metavar="DIR",
                    help="keep each campaign's runs in DIR/<name>.jsonl as they finish "
                    "(sftc.results); a rerun resumes them")
-    _results.add_argument(p, "campaign")
+    _results.add_argument(p, "campaign", option="--results-file")
     args = p.parse_args(argv)
     measured = {}
     os.makedirs(args.out, exist_ok=True)
