@@ -23,6 +23,12 @@ Which file backs which block:
   min-max over its runs), ``design.json`` (``benchmarks/design.py``), ``campaign_cost.json``,
   ``backends.json`` and ``design_random.json`` (``benchmarks/design.py --random 300``).
 
+A few numbers in the templates are not measurements but properties of the models or of
+the paper, which no benchmark run changes: the dual-sensor position mode at 1 - 2e-7, the
+e_smax of 0.93-1.65 mm that the paper's percentages imply against the 1.75-2.09 mm of
+(58), the flexible-joint arm's zeta of 3.3e-3 at 1 ms, the paper observer's gain of
+about 625 on the first sample's noise; they stay in the templates.
+
 Usage: python benchmarks/figures.py [--check] [--readme README.md]
 """
 
