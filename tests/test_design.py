@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import sftc
-from sftc.lmi.certificate import certify
+from sftc.lmi.certificate import certify, lmi_values
+from sftc.lmi.theorems import lmi_data
 from conftest import (PAPER_A, PAPER_B, PAPER_C, PAPER_DD, PAPER_L1, TS, TWO_SENSOR_FS,
                       simulate_plant)
 
@@ -40,8 +41,21 @@ def test_two_sensors_certified(two_sensor_sys, Dd, region):
     assert cert.ok and not cert.failures
     assert np.all(region.distance(obs.poles()) < 1)
     assert np.all(np.linalg.eigvalsh(obs.P) > 0)
-    for val in cert.lmi_max_eig.values():
-        assert val < 0
+    # what is certified: each equilibrated LMI D M D (unit diagonal) has max eig <= -margin
+    mats = lmi_values(lmi_data(obs.descriptor, obs.H)[1], obs.P, obs.L1, region=region,
+                      gamma=obs.gamma, with_disturbance=Dd is not None)
+    assert set(mats) == set(cert.lmi_max_eig)
+    for name, M in mats.items():
+        equi = cert.lmi_max_eig_equilibrated[name]
+        assert equi <= -cert.margin
+        # hence, exactly, x'Mx = y'(DMD)y <= equi |y|^2 <= equi min|M_ii| |x|^2 with
+        # y = D^-1 x, so lambda_max(M) <= equi min|M_ii| < 0. The raw eigenvalue that
+        # eigvalsh computes (backward stable: an eigenvalue of M + E, ||E||_2 <= O(n) eps
+        # ||M||_2) can lie above that by n eps ||M||_2: here ||M||_2 ~ 1e6 and the exact
+        # bound ~ -1e-13, so it may be a rounding error above 0 (1.7e-13 seen).
+        bound = equi * np.min(np.abs(np.diag(M))) + \
+            len(M) * np.finfo(float).eps * np.linalg.norm(M, 2)
+        assert cert.lmi_max_eig[name] <= bound, name
     aug = obs.descriptor
     np.testing.assert_allclose(obs.Sigma @ aug.E + obs.H @ aug.C, np.eye(4), atol=1e-12)
     np.testing.assert_allclose(obs.Sigma @ aug.G, 0, atol=1e-12)
