@@ -1,5 +1,6 @@
 """The design SDPs handed to CLARABEL directly (sftc.lmi.direct) against cvxpy."""
 
+import clarabel
 import numpy as np
 import pytest
 
@@ -8,6 +9,9 @@ from sftc.design import _spec_region
 from sftc.lmi.backends import CvxpyBackend, SDPSpec
 from sftc.lmi.direct import ClarabelDirect, svec
 from random_problems import random_problem
+
+# CLARABEL's feasibility tolerance: both paths solve with its default settings
+TOL_FEAS = clarabel.DefaultSettings().tol_feas
 
 
 def test_svec_is_the_trace_inner_product():
@@ -51,11 +55,23 @@ def _compare(prob, region):
         if not a["status"] == b["status"] == "optimal":
             continue  # an "optimal_inaccurate" stop: the two may stop at different points
         compared += 1
-        rel = 1e-5
+        # The two paths hand CLARABEL (default settings) the same SDP in two standard
+        # forms, so they agree to its accuracy, not to rounding. CLARABEL stops when its
+        # residuals are below tol_feas relative to the size of its iterate
+        # (||r|| / max(1, ||b|| + ||x|| + ||s||)), which is that of P: an absolute error
+        # of about tol_feas lambda_max(P) in every constraint. The margin t is a shift of
+        # those eigenvalues, hence an absolute tolerance tol_feas lambda_max(P). gamma is
+        # set where the LMIs are tight, along P's small eigenvalues (P >= delta I), where
+        # that residual is tol_feas cond(P) relative: a relative tolerance tol_feas
+        # cond(P). The minimum gamma is approached with P growing (cond(P) up to 1e5),
+        # and the two solves stop about 1e-5 apart there. Measured over seeds 0-39: at
+        # most 0.15 of the gamma tolerance and 0.005 of the t tolerance.
+        lam = max(np.linalg.eigvalsh(a["P"])[-1], np.linalg.eigvalsh(b["P"])[-1], 1.0)
+        cond = max(np.linalg.cond(a["P"]), np.linalg.cond(b["P"]))
         if spec.mode in ("margin", "phase1"):  # the same optimum t*
-            assert b["t"] == pytest.approx(a["t"], rel=rel, abs=1e-8), spec.mode
+            assert b["t"] == pytest.approx(a["t"], rel=0, abs=TOL_FEAS * lam), spec.mode
         elif spec.gamma_free:  # the same minimum gamma
-            assert b["gamma"] == pytest.approx(a["gamma"], rel=rel), spec.mode
+            assert b["gamma"] == pytest.approx(a["gamma"], rel=TOL_FEAS * cond), spec.mode
         else:  # a feasible point: every LMI <= -delta I up to the solver's tolerance
             assert b["P"] is not None and np.linalg.eigvalsh(b["P"]).min() > 0
     return compared
