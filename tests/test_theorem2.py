@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import sftc
+from sftc.lmi.certificate import equilibrated_max_eig
 from sftc.lmi.theorems import Ops, lmi_45, lmi_data
 from sftc.plants.flexible_joint import flexible_joint
 from conftest import simulate_plant, TWO_SENSOR_FS
@@ -60,30 +61,55 @@ def test_structured_certifies_where_unstructured_cannot(arm):
     assert np.abs(e[:, -500:]).max() < 1e-6 * np.abs(e[:, 0]).max()
 
 
-def test_identity_structure_is_todays_design():
-    # numbers of the unstructured design before the structure existed (same data path)
+def test_identity_structure_is_the_unstructured_design():
+    """G_phi = H_phi = I is the paper's unstructured (40): the structured path builds the
+    same LMI data bit for bit, hence the same SDP and the same observer, and that observer
+    satisfies the paper's (45) written out here from (40) (Sigma restricted to the plant,
+    zeta [I 0]), not through lmi_data."""
     Ts = 0.01
     A = np.array([[1.0, Ts], [-2 * Ts, 1 - 0.5 * Ts]])
     sys = ct.ss(A, [[0.0], [Ts]], [[1.0, 0.0], [1.0, 0.0]], 0, dt=Ts)
-    phi = lambda x, u: np.array([0.0, Ts * 0.8 * np.sin(x[0])])
+    zeta = Ts * 0.8
+    phi = lambda x, u: np.array([0.0, zeta * np.sin(x[0])])
     region = sftc.Disk(0.5, 0.45)
-    plain = sftc.design_uio(sys, Fs=[[1.0], [0.0]], lipschitz=Ts * 0.8, nonlinearity=phi,
+    plain = sftc.design_uio(sys, Fs=[[1.0], [0.0]], lipschitz=zeta, nonlinearity=phi,
                             region=region)
-    eye = sftc.design_uio(sys, Fs=[[1.0], [0.0]], lipschitz=Ts * 0.8, nonlinearity=phi,
+    eye = sftc.design_uio(sys, Fs=[[1.0], [0.0]], lipschitz=zeta, nonlinearity=phi,
                           region=region, G_phi=np.eye(2), H_phi=np.eye(2))
-    for obs in (plain, eye):
-        assert obs.epsilon == pytest.approx(172.5327115570461, rel=1e-6)
-        np.testing.assert_allclose(
-            obs.L1.ravel(), [-0.011493061727928923, 0.6058718508254749, -1.1144442983581953,
-                             10.872135089216377, -0.4888605169861287, -0.6021745613773134],
-            rtol=1e-6)
-        assert obs.certificate.lmi_max_eig_equilibrated["(45)"] == pytest.approx(
-            -0.028407124170806177, rel=1e-6)
     aug = plain.descriptor
-    d0, d1 = lmi_data(aug, plain.H, 0.1)[1], lmi_data(aug, plain.H, 0.1, np.eye(2),
-                                                        np.eye(2))[1]
+    d0 = lmi_data(aug, plain.H, zeta)[1]
+    d1 = lmi_data(aug, plain.H, zeta, np.eye(2), np.eye(2))[1]
     np.testing.assert_array_equal(d0.Sphi, d1.Sphi)
     np.testing.assert_array_equal(d0.Zeta, d1.Zeta)
+    # the same data: the same compiled problem and the same deterministic CLARABEL run
+    np.testing.assert_array_equal(eye.H, plain.H)
+    np.testing.assert_array_equal(eye.P, plain.P)
+    np.testing.assert_array_equal(eye.L1, plain.L1)
+    assert eye.epsilon == plain.epsilon
+    for obs in (plain, eye):
+        cert = obs.certificate
+        assert cert.ok and set(cert.lmi_max_eig) == {"(45)", "(46)"}
+        assert np.all(region.distance(obs.poles()) < 1)
+        assert np.all(np.linalg.eigvalsh(obs.P) > 0)
+    # the identity structure certified as the unstructured observer: the same numbers
+    structured = sftc.certify(eye, region=region)
+    eye.G_phi = eye.H_phi = None
+    unstructured = sftc.certify(eye, region=region)
+    assert structured.ok and unstructured.ok
+    assert unstructured.lmi_max_eig_equilibrated == structured.lmi_max_eig_equilibrated
+    # the paper's (45) from (40): Sigma = I - H C, F = Sigma A - L1 C, Sigma[:, :n] the
+    # channel of phi, zeta^2 [I 0]^T [I 0] the S-procedure term; negative definite with the
+    # certificate's margin (on the unit-diagonal equilibrated matrix)
+    n, nb = 2, aug.nstates
+    Sigma = np.eye(nb) - plain.H @ aug.C
+    F = Sigma @ aug.A - plain.L1 @ aug.C
+    P, eps = plain.P, plain.epsilon
+    Zb = zeta * np.hstack([np.eye(n), np.zeros((n, nb - n))])
+    S = Sigma[:, :n]
+    M45 = np.block([[-P + eps * Zb.T @ Zb, np.zeros((nb, n)), F.T @ P],
+                    [np.zeros((n, nb)), -eps * np.eye(n), S.T @ P],
+                    [P @ F, P @ S, -P]])
+    assert equilibrated_max_eig((M45 + M45.T) / 2) <= -plain.certificate.margin
 
 
 def _bare_largest_zeta(sys, Fs, G, Hx, zeta_hi, steps=14):
