@@ -86,9 +86,13 @@ def test_direct_agrees_with_cvxpy_on_random_problems():
 def test_direct_agrees_with_cvxpy_on_regions_and_theorem_2():
     import control as ct
 
-    sys, Fs, Dd, _ = random_problem(2)
+    # an intersection region (one LMI per member) on five problems: which solves CLARABEL
+    # finishes to full accuracy depends on its version (0.6 stops the direct margin solve
+    # of seed 2 "AlmostSolved"), so the guard against a vacuous test counts across them
     region = sftc.Disk(0.0, 0.8) & sftc.HalfPlane(0.6) & sftc.Ellipse(0.0, 0.7, 0.5)
-    assert _compare(sftc.UIODesignProblem(sys, Fs=Fs, Dd=Dd), region) >= 2
+    compared = sum(_compare(sftc.UIODesignProblem(sys, Fs=Fs, Dd=Dd), region)
+                   for sys, Fs, Dd, _ in map(random_problem, range(5)))
+    assert compared >= 5  # of 25 solves (clarabel 0.6: 10, 0.11: 13)
     A = np.array([[0.9, 0.1], [0.0, 0.8]])
     lin = ct.ss(A, [[0.0], [0.1]], [[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]], 0, dt=0.1)
     prob = sftc.UIODesignProblem(lin, Fs=[[1.0], [0.0], [0.0]], Dd=[[0.0], [1.0]],
