@@ -5,8 +5,9 @@ Only loops live here; the public functions (:func:`sftc.simulate.simulate_closed
 installed and the case is supported, and otherwise run their numpy reference loops,
 which give the same numbers to rounding (the tests check 1e-9).
 
-The compiled functions are cached on disk (``cache=True``), so the compilation cost
-(about a second) is paid once per machine and numba version.
+The compiled functions are cached on disk in sftc's per-user cache directory
+(:mod:`sftc._cache`), so the compilation cost (about a second) is paid once per machine,
+sftc version and numba version.
 """
 
 import numpy as np
@@ -47,8 +48,10 @@ def _compile(name):
         return _COMPILED[name]
     import numba
 
+    from ._cache import njit
+
     globals()["prange"] = numba.prange  # resolved by numba when it compiles the kernel
-    fn = numba.njit(cache=True, fastmath=False)(_PY[name])
+    fn = njit(_PY[name], fastmath=False)
     _COMPILED[name] = fn
     return fn
 
@@ -70,20 +73,13 @@ _DIM_LINES = {
 }
 
 
-def cache_dir():
-    """Where generated kernels are written: ``$SFTC_CACHE_DIR`` or ``~/.cache/sftc``."""
-    import os
-
-    return os.environ.get("SFTC_CACHE_DIR",
-                          os.path.join(os.path.expanduser("~"), ".cache", "sftc", "kernels"))
-
-
 def specialized(name, parallel=False, **dims):
     """Kernel ``name`` compiled for fixed dimensions (loops with constant trip counts,
     which the compiler unrolls: about 3x faster than the generic kernel on the paper's
     sizes) and, for ``rec=`` (a tuple of flags), a fixed set of recorded outputs (no
-    branch per output and step). The source is generated into :func:`cache_dir` so that numba's on-disk cache
-    works; falls back to the generic kernel when that directory is not writable."""
+    branch per output and step). The source is generated into
+    :func:`sftc._cache.kernel_source_dir` so that numba's on-disk cache works; falls back
+    to the generic kernel when that directory is not writable."""
     key = (name, parallel, *dims.items())  # per call site's keyword order: no sort per call
     fn = _COMPILED.get(key)
     if fn is not None:
@@ -94,6 +90,8 @@ def specialized(name, parallel=False, **dims):
     import os
 
     import numba
+
+    from ._cache import kernel_source_dir
 
     src = inspect.getsource(_PY[name])
     for dim, line in _DIM_LINES[name].items():
@@ -114,8 +112,9 @@ def specialized(name, parallel=False, **dims):
     digest = hashlib.sha1((text + numba.__version__).encode()).hexdigest()[:16]
     fname = f"sftc_{name}_{digest}"
     try:
-        os.makedirs(cache_dir(), exist_ok=True)
-        path = os.path.join(cache_dir(), fname + ".py")
+        where = kernel_source_dir()
+        os.makedirs(where, exist_ok=True)
+        path = os.path.join(where, fname + ".py")
         if not os.path.exists(path):
             tmp = path + f".{os.getpid()}.tmp"
             with open(tmp, "w") as fh:

@@ -298,11 +298,11 @@ def get(name):
     if not _kernels.numba_available():
         return None
     if name not in _COMPILED:
-        import numba
+        from .._cache import njit
 
         if not _COMPILED:  # the kernels call the compiled helpers: bind them first
             g = globals()
             for fn in _HELPERS:
-                g[fn.__name__] = numba.njit(cache=True, fastmath=False)(fn)
-        _COMPILED[name] = numba.njit(cache=True, fastmath=False)(_PY[name])
+                g[fn.__name__] = njit(fn, fastmath=False)
+        _COMPILED[name] = njit(_PY[name], fastmath=False)
     return _COMPILED[name]

@@ -31,8 +31,9 @@ by which the two backends' stages differ by 1e6: the Jacobians agree to about 1e
 relative per column, at most 1e-7 in the tests (where a valve's kink lies within the
 difference step).
 
-Compilation is lazy (first call) and cached on disk, as in :mod:`sftc._kernels`,
-whose :func:`sftc._kernels.numba_available` decides whether the compiled path exists.
+Compilation is lazy (first call) and cached on disk (:mod:`sftc._cache`), as in
+:mod:`sftc._kernels`, whose :func:`sftc._kernels.numba_available` decides whether the
+compiled path exists.
 The helpers are bound to their compiled versions in this module's namespace when the
 first kernel is compiled, so that the kernels call compiled code. Every constant the
 kernels use comes in the parameter array, so that a change in :mod:`sftc.plants.mmp`
@@ -620,15 +621,17 @@ def _compile(name, parallel):
         return _COMPILED[key]
     import numba
 
+    from ..._cache import njit
+
     g = globals()
     if "_helpers" not in _COMPILED:
         # the kernels find their callees (and prange) in this namespace when numba
         # compiles them: bind the compiled versions first
         g["prange"] = numba.prange
         for fn in _HELPERS:
-            g[fn.__name__] = numba.njit(cache=True, fastmath=False)(_PY[fn.__name__])
+            g[fn.__name__] = njit(_PY[fn.__name__], fastmath=False)
         _COMPILED["_helpers"] = True
-    fn = numba.njit(cache=True, fastmath=False, parallel=parallel)(_KERNELS[key])
+    fn = njit(_KERNELS[key], fastmath=False, parallel=parallel)
     _COMPILED[key] = fn
     return fn
 
