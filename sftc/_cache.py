@@ -89,7 +89,7 @@ def kernel_source_dir():
 
 def numba_cache_dir():
     """Where numba caches sftc's kernels: ``<cache_root>/numba/<sftc version>``."""
-    from . import __version__
+    from ._version import __version__
 
     return os.path.join(cache_root(), "numba", __version__)
 
