@@ -118,6 +118,7 @@ def theorem2_analysis(signals=None, *, samples=48, seed=0, local_fraction=0.05,
     True
     """
     from ..design import UIODesignProblem
+    from ..exceptions import CertificateWarning
     from ..lipschitz import lipschitz_bound
     from ..regions import Disk
     from .configurations import run_configuration
@@ -142,7 +143,10 @@ def theorem2_analysis(signals=None, *, samples=48, seed=0, local_fraction=0.05,
                   "G_phi = e_F": eye[:, 2:3], "G_phi = [e_v, e_F]": eye[:, 1:3]}
     largest = {}
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        # the structures are probes: those phi does not fit are warned about by the
+        # design and sorted out below, so that warning (and only it) is expected here
+        warnings.filterwarnings("ignore", message="phi's variations do NOT lie in range",
+                                category=CertificateWarning)
         for name, G in structures.items():
             prob = UIODesignProblem(sys, Fs=[[1.0], [0.0]], Dd=Dd, lipschitz=10.0,
                                     nonlinearity=phi, G_phi=G)
