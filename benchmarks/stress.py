@@ -26,7 +26,6 @@ import argparse
 import json
 import sys
 import time
-import warnings
 
 from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, _configuration, run_campaign
 
@@ -87,7 +86,6 @@ def main(argv=None):
     ap.add_argument("--json", help="write the rows and the totals to this file")
     args = ap.parse_args(argv)
     amplitudes = tuple(float(a) for a in args.amplitudes.split(","))
-    warnings.simplefilter("ignore")  # solver notes of the configurations' designs
     t0 = time.perf_counter()
     estimators = tuple(e for e in args.estimators.split(",") if e)
     rows = stress(args.seeds, amplitudes, args.t_final, args.substeps, estimators=estimators)

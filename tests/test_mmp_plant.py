@@ -597,8 +597,6 @@ def test_step_size_control_completes_a_run_that_fails_without_it():
 def test_stress_campaign_completes():
     # every fault kind and 2-mm sensor steps (the PID's derivative kick), with and
     # without compensation, under random loads up to the head side's relief force
-    import warnings
-
     from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, run_campaign
     from sftc.casestudy import DISTURBANCE_FORCE
 
@@ -607,9 +605,7 @@ def test_stress_campaign_completes():
     c = Campaign(configs=("dual-sensor",), estimators=("uio", "none"),
                  faults=tuple(DEFAULT_FAULTS) + steps, seeds=2, t_final=1.0,
                  disturbance_amplitude=P.p_set * P.A_h / DISTURBANCE_FORCE)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = run_campaign(c, progress=False)
+    res = run_campaign(c, progress=False)
     assert len(res) == 36
     assert [f"{r['estimator']} {r['fault']} {r['seed']}: {r['error']}"
             for r in res if r["status"] != "ok"] == []

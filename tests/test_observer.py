@@ -170,16 +170,13 @@ def test_reset_with_initial_state(obs):
 def test_nan_policy_is_an_option_of_design_estimate_and_observer_from_gain():
     """Issue 14 finding 6: nan_policy in design_uio / observer_from_gain / estimate; plain
     integer indices in the messages."""
-    import warnings
-
     sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
     obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.5),
                           nan_policy="hold")
     assert obs.nan_policy == "hold"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        og = sftc.observer_from_gain(sys, obs.L1, Fs=[[1.0], [0.0]], nan_policy="hold")
-    assert og.nan_policy == "hold"
+    # the designed gain certifies: no CertificateWarning (an error in the test settings)
+    og = sftc.observer_from_gain(sys, obs.L1, Fs=[[1.0], [0.0]], nan_policy="hold")
+    assert og.certificate.ok and og.nan_policy == "hold"
     with pytest.raises(ValueError, match="nan_policy must be one of 'raise', 'hold'"):
         sftc.design_uio(sys, Fs=[[1.0], [0.0]], nan_policy="skip")
     x = 0.8 * 0.9 ** np.arange(6)

@@ -115,7 +115,9 @@ def _bare_largest_zeta(sys, Fs, G, Hx, zeta_hi, steps=14):
                 cp.trace(P) == nb]
         prob = cp.Problem(cp.Maximize(t), cons)
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            # cvxpy's note on an optimal_inaccurate status, which counts as infeasible here
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate",
+                                    category=UserWarning)
             prob.solve(solver="CLARABEL", max_iter=500)
         return prob.status == "optimal" and t.value > 1e-7
 
