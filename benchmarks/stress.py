@@ -28,7 +28,6 @@ import json
 import os
 import sys
 import time
-import warnings
 
 from sftc.campaign import DEFAULT_FAULTS, Campaign, FaultSpec, configuration, run_campaign
 
@@ -93,7 +92,6 @@ def main(argv=None):
     _results.add_argument(ap, "stress")
     args = ap.parse_args(argv)
     amplitudes = tuple(float(a) for a in args.amplitudes.split(","))
-    warnings.simplefilter("ignore")  # solver notes of the configurations' designs
     t0 = time.perf_counter()
     estimators = tuple(e for e in args.estimators.split(",") if e)
     rows = stress(args.seeds, amplitudes, args.t_final, args.substeps, estimators=estimators)
