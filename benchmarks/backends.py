@@ -89,11 +89,13 @@ def run(n_designs, seed, time_limit=60.0, only=None, on_row=None):
         if only and f"{backend}/{solver}" not in only:
             continue
         statuses, refused, times = collections.Counter(), collections.Counter(), []
+        warned = collections.Counter()
         ok = 0
         for plant, Fs, Dd, region in requests:
             t0 = time.perf_counter()
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
+            # the solvers' notes are counted per class in the row, not hidden
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
                 try:
                     obs = sftc.design_uio(plant, Fs=Fs, Dd=Dd, region=region,
                                           backend=backend, solver=solver,
@@ -103,11 +105,12 @@ def run(n_designs, seed, time_limit=60.0, only=None, on_row=None):
                 else:
                     ok += obs.certificate.ok
                     statuses[obs.certificate.status] += 1
+            warned.update(w.category.__name__ for w in caught)
             times.append(time.perf_counter() - t0)
         rows.append({"backend": backend, "solver": solver, "designs": n_designs,
                      "seed": seed, "time_limit": time_limit,
                      "certified": ok, "accepted_status": dict(statuses),
-                     "refused_status": dict(refused),
+                     "refused_status": dict(refused), "warnings": dict(warned),
                      "median_ms": 1e3 * statistics.median(times),
                      "max_ms": 1e3 * max(times), "elapsed_s": sum(times),
                      "machine": _results.machine()})

@@ -89,6 +89,7 @@ _LAZY = {
     "InfeasibleDesignError": "sftc.exceptions",
     "BackendUnavailableError": "sftc.exceptions",
     "CertificateWarning": "sftc.exceptions",
+    "KernelCacheWarning": "sftc.exceptions",
     "NotFittedError": "sftc.exceptions",
 }
 

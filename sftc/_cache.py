@@ -32,12 +32,10 @@ import os
 import sys
 import warnings
 
+from .exceptions import KernelCacheWarning
+
 #: The environment variable that overrides :func:`user_cache_dir`.
 ENV_VAR = "SFTC_CACHE_DIR"
-
-
-class KernelCacheWarning(RuntimeWarning):
-    """sftc's compiled kernels are not cached on disk: each process compiles them again."""
 
 
 def user_cache_dir(platform=None, environ=None, home=None):

@@ -19,6 +19,7 @@ __all__ = [
     "InfeasibleDesignError",
     "BackendUnavailableError",
     "CertificateWarning",
+    "KernelCacheWarning",
     "NotFittedError",
 ]
 
@@ -128,6 +129,15 @@ class NotFittedError(ValueError, AttributeError):
     --------
     >>> issubclass(NotFittedError, ValueError), issubclass(NotFittedError, AttributeError)
     (True, True)
+    """
+
+
+class KernelCacheWarning(RuntimeWarning):
+    """sftc's compiled kernels are not cached on disk: each process compiles them again.
+
+    Raised once per process when the cache directory (``SFTC_CACHE_DIR``, default the
+    platform's user cache directory) cannot be written or numba's caching internals are
+    not the ones sftc knows; the kernels still compile and run, in memory.
     """
 
 
