@@ -89,6 +89,7 @@ _LAZY = {
     "InfeasibleDesignError": "sftc.exceptions",
     "BackendUnavailableError": "sftc.exceptions",
     "CertificateWarning": "sftc.exceptions",
+    "OpenLoopModeWarning": "sftc.exceptions",
     "NotFittedError": "sftc.exceptions",
 }
 

@@ -21,20 +21,35 @@ For :math:`H = \\bar G F_s^+` the unobservable modes are exactly those of the pl
 form can beat. With p = q, :math:`N` is empty, :math:`\\bar C\\Sigma = 0`, and every plant
 mode is unobservable: this is why the paper's one-sensor design is ill-posed.
 
+A fixed mode inside the region is accepted, but when it is slow (modulus at least
+:data:`SLOW_MODE_RADIUS`) the certified observer only copies the model open loop in that
+direction: :func:`sftc.design_uio` then warns (:class:`sftc.OpenLoopModeWarning`,
+:func:`warn_open_loop_modes`).
+
 Lemma 1's rank conditions concern exact decoupling of ``d``; the paper's design does not
 decouple ``d`` (it bounds its effect by gamma), so they are reported for information and do
 not enter ``ok``.
 """
 
+import sys as _sys
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._validate import as_matrix
 from .descriptor import augment
-from .regions import check_region
+from .exceptions import OpenLoopModeWarning
+from .regions import Disk, check_region
 
-__all__ = ["UIOConditionsReport", "uio_conditions"]
+__all__ = ["UIOConditionsReport", "uio_conditions", "SLOW_MODE_RADIUS",
+           "warn_open_loop_modes"]
+
+#: Modulus from which a fixed mode of F (an unobservable mode of (Sigma A_bar, C_bar),
+#: which no gain moves) is "slow": the error in its direction then shrinks by less than
+#: 1 % per sample (time constant ``-1 / ln|z|`` of about 100 samples or more), i.e. the
+#: observer does no better than running the model open loop there.
+SLOW_MODE_RADIUS = 0.99
 
 
 def _orth(M, tol):
@@ -227,9 +242,8 @@ def _well_posed_single_faults(aug, region, tol):
     good = []
     p = aug.noutputs
     for j in range(p):
-        e = np.zeros((p, 1))
-        e[j, 0] = 1.0
-        aug_j = augment(_plant_of(aug), e, aug.plant_Dd if aug.plant_Dd.size else None)
+        aug_j = augment(_plant_of(aug), _unit(p, j),
+                        aug.plant_Dd if aug.plant_Dd.size else None)
         H = general_H(aug_j)[0]
         SA = (np.eye(aug_j.nstates) - H @ aug_j.C) @ aug_j.A
         modes = unobservable_modes(SA, aug_j.C, tol)
@@ -269,9 +283,7 @@ def _advice(aug, modes, outside, region, N, single=None):
         if single:
             sugg = []
             for j in single:
-                e = np.zeros((p, 1))
-                e[j, 0] = 1.0
-                sugg.append(f"Fs={_fs_literal(e)} (a fault on sensor {j})")
+                sugg.append(f"Fs={_fs_literal(_unit(p, j))} (a fault on sensor {j})")
             txt += ("If only some sensors can fail, say which: " + " or ".join(sugg)
                     + f" gives a well-posed problem in {region}. Otherwise add")
         else:
@@ -289,6 +301,100 @@ def _advice(aug, modes, outside, region, N, single=None):
     else:
         txt += "; they are not asymptotically stable, so no region can contain them."
     return txt
+
+
+def _user_stacklevel():
+    """The ``stacklevel`` of the first frame outside sftc, for a warning issued here."""
+    level, frame = 1, _sys._getframe(1)
+    while frame is not None and frame.f_globals.get("__name__", "").split(".")[0] == "sftc":
+        level, frame = level + 1, frame.f_back
+    return level
+
+
+def warn_open_loop_modes(obs, report, radius=SLOW_MODE_RADIUS):
+    """Warn when the certified ``obs`` keeps slow modes that no gain moves; return ``obs``.
+
+    The fixed modes are ``report.unobservable_modes``, the unobservable modes of
+    :math:`(\\Sigma\\bar A, \\bar C)`: on that subspace, which is invariant under
+    every :math:`F = \\Sigma\\bar A - L_1\\bar C` and killed by :math:`\\bar C`, F acts
+    as :math:`\\Sigma\\bar A`, so these are poles of every observer (19) and its error
+    evolves there without correction by the measurements. Those of modulus at least
+    ``radius`` (default :data:`SLOW_MODE_RADIUS`) raise one
+    :class:`~sftc.OpenLoopModeWarning` naming them, whether they are eigenvalues of
+    the plant's A (always so for the default ``H = G_bar Fs^+``, where they are the modes
+    of :math:`(A, N^TC)`), and what would change them: a fault-free sensor that sees them
+    (q < p), or a region that excludes them (then the design is refused instead).
+
+    Parameters
+    ----------
+    obs : UnknownInputObserver
+        The certified observer (returned unchanged); the warning names the poles of its
+        F that are the slow fixed modes.
+    report : UIOConditionsReport
+        Its diagnosis (:func:`uio_conditions` with the observer's ``H`` and region).
+    radius : float
+        Modulus from which a fixed mode is slow.
+
+    Returns
+    -------
+    UnknownInputObserver
+        ``obs``.
+
+    Examples
+    --------
+    >>> import warnings, control as ct, sftc
+    >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1)
+    >>> obs = sftc.design_uio(sys, Fs=[[1.0], [0.0]])      # y[1] sees the mode: no warning
+    >>> rep = sftc.uio_conditions(sys, Fs=[[1.0], [0.0]])
+    >>> warn_open_loop_modes(obs, rep) is obs
+    True
+    """
+    modes = np.asarray(report.unobservable_modes)
+    slow = modes[np.abs(modes) >= radius] if modes.size else modes
+    if slow.size == 0:
+        return obs
+    poles = np.linalg.eigvals(obs.F)  # the observer's poles that are these modes
+    slow = _sort_modes([poles[np.argmin(np.abs(poles - z))] for z in slow])
+    aug = report.descriptor
+    p, q = aug.noutputs, aug.nfaults
+    eig_A = np.linalg.eigvals(aug.plant_A)
+    # eigenvalues of A computed two ways agree to rounding times their condition number;
+    # 1e-6 relative also covers a defective (Jordan) eigenvalue of order up to 3
+    copies = all(np.min(np.abs(eig_A - z)) <= 1e-6 * max(1.0, abs(z)) for z in slow)
+    zmax = float(np.max(np.abs(slow)))
+    tau = np.inf if zmax >= 1.0 else -1.0 / np.log(zmax)
+    txt = (f"the certified observer keeps the pole(s) {np.array2string(slow, precision=6)} "
+           + ("of the plant (eigenvalues of A) " if copies else "")
+           + "that no gain L1 can move (unobservable modes of (Sigma A_bar, C_bar)): in "
+           "these directions it runs the model open loop and its estimation error decays "
+           f"no faster than |z| = {zmax:.6g} per sample (time constant {tau:.4g} samples"
+           + ("" if isinstance(aug.dt, bool) else f", {tau * aug.dt:.4g} s") + "). ")
+    if p == q:
+        txt += (f"Fs has as many independent faults as sensors (q = p = {p}"
+                + ("; Fs = I is the default when Fs is not given" if
+                   np.array_equal(aug.Fs, np.eye(p)) else "")
+                + "), so no measurement is fault-free and no mode is corrected. ")
+        single = _well_posed_single_faults(aug, report.region & Disk(0.0, radius),
+                                           None) if p > 1 else []
+        if single:
+            txt += ("If only some sensors can fail, say which: "
+                    + " or ".join(f"Fs={_fs_literal(_unit(p, j))}" for j in single)
+                    + " leaves no such mode. ")
+    else:
+        txt += (f"The fault-free measurements N^T y (N^T Fs = 0, {p - q} channel(s)) do "
+                "not see these modes. ")
+    txt += ("To move them, add a sensor that no fault corrupts and that sees them (q < p); "
+            f"a region that excludes them (e.g. region=sftc.Disk(0.0, {radius:g})) makes "
+            "the design refuse the request (UIOExistenceError) instead of certifying this "
+            "observer. Filter OpenLoopModeWarning if this slow convergence is acceptable.")
+    warnings.warn(txt, OpenLoopModeWarning, stacklevel=_user_stacklevel())
+    return obs
+
+
+def _unit(p, j):
+    e = np.zeros((p, 1))
+    e[j, 0] = 1.0
+    return e
 
 
 def uio_conditions(sys, Fs=None, Dd=None, region=None, *, H=None, tol=None):

@@ -30,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 
 from ._validate import check_choice, check_kwargs, positive_scalar
-from .conditions import check_H, general_H, uio_conditions
+from .conditions import check_H, general_H, uio_conditions, warn_open_loop_modes
 from .descriptor import augment
 from .exceptions import InfeasibleDesignError, UIOExistenceError, CertificateWarning
 from .lmi.backends import get_backend, SDPSpec, DEFAULT_MAX_ITERS, DEFAULT_TIME_LIMIT, \
@@ -335,11 +335,11 @@ class UIODesignProblem:
                     self._last_good = variant
                     if gamma is None and self.with_disturbance and gamma_rtol is not None:
                         obs = self._refine_gamma(variant, region, epsilon, obs, gamma_rtol)
-                    return self._finish(obs)
+                    return self._finish(obs, report)
         if gamma is None and self.with_disturbance:
             found = self._gamma_bisection(region, report, epsilon, gamma_rtol)
             if found is not None:
-                return self._finish(found)
+                return self._finish(found, report)
         res, cert = last
         raise self._refusal(region, report, gamma, epsilon, res, cert)
 
@@ -538,9 +538,8 @@ class UIODesignProblem:
         counts = Counter(" ".join(str(w).split())[:160] for w in self._warnings)
         return [f"{n} x {msg}" for msg, n in counts.items()]
 
-    def _finish(self, obs):
-        """Attach the structure check and the captured solver warnings of the internal
-        attempts as notes."""
+    def _finish(self, obs, report):
+        """Structure check and solver warnings as notes; warn of slow fixed modes."""
         if self.structure_notes:
             obs.certificate = replace(obs.certificate,
                                       notes=obs.certificate.notes + self.structure_notes)
@@ -548,7 +547,7 @@ class UIODesignProblem:
             note = ("solver warnings of internal attempts (captured, not printed): "
                     + "; ".join(self._warning_summary()))
             obs.certificate = replace(obs.certificate, notes=obs.certificate.notes + (note,))
-        return obs
+        return warn_open_loop_modes(obs, report)
 
     def largest_feasible_lipschitz(self, region=None, gamma=None, epsilon=None, steps=8):
         """Largest zeta in [0, lipschitz] with a strictly feasible point (bisection).
@@ -669,6 +668,11 @@ def design_uio(sys, Fs=None, Dd=None, *, region=None, gamma=None, lipschitz=None
         constraints) and, for Theorem 2, ``largest_lipschitz``.
     TypeError, ValueError
         Bad arguments.
+
+    Warns
+    -----
+    OpenLoopModeWarning
+        A pole that no gain moves is slow, e.g. with q = p (:ref:`theory-open-loop`).
 
     See Also
     --------

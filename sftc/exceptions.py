@@ -11,6 +11,8 @@ manner of python-control's ``ControlDimension`` (a ``ValueError``):
 - :class:`BackendUnavailableError` (``ImportError``): an optional back-end is missing;
   the message names the extra to install.
 - :class:`CertificateWarning`: an observer built from a user-given gain is not certified.
+- :class:`OpenLoopModeWarning`: a certified observer keeps slow plant modes that no gain
+  moves (it copies the plant open loop in those directions).
 """
 
 __all__ = [
@@ -19,6 +21,7 @@ __all__ = [
     "InfeasibleDesignError",
     "BackendUnavailableError",
     "CertificateWarning",
+    "OpenLoopModeWarning",
     "NotFittedError",
 ]
 
@@ -144,6 +147,32 @@ class CertificateWarning(UserWarning):
     ...                                   region=sftc.Disk(0.0, 0.5))
     >>> caught[0].category is sftc.CertificateWarning, obs.certificate.ok
     (True, False)
+    """
+
+
+class OpenLoopModeWarning(UserWarning):
+    """A certified observer keeps slow modes that no gain can move.
+
+    Issued by :func:`sftc.design_uio` (and :meth:`sftc.UIODesignProblem.solve`) when an
+    unobservable mode of :math:`(\\Sigma\\bar A, \\bar C)` -- an eigenvalue of
+    :math:`F = \\Sigma\\bar A - L_1\\bar C` for every gain :math:`L_1` -- has modulus
+    at least :data:`sftc.conditions.SLOW_MODE_RADIUS`. The certificate holds (the pole
+    lies in the region), but in that direction the observer runs the model open loop and
+    its error decays no faster than that mode (the plant's own, for the default ``H``).
+    The message names the modes and what would change them (:ref:`theory-open-loop`).
+
+    Examples
+    --------
+    Three sensors that may all be faulty (``Fs = I``, the default) on a slow plant:
+
+    >>> import warnings, numpy as np, control as ct, sftc
+    >>> sys = ct.ss(np.diag([0.9998, 0.9988, 0.9908]), np.ones((3, 1)), np.eye(3), 0,
+    ...             dt=1.0)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always", sftc.OpenLoopModeWarning)
+    ...     obs = sftc.design_uio(sys)
+    >>> [w.category.__name__ for w in caught], obs.certificate.ok
+    (['OpenLoopModeWarning'], True)
     """
 
 
