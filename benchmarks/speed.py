@@ -166,7 +166,7 @@ def numba_reference_loop():
 # ------------------------------------------------------------------ batched Kalman
 def kalman_batch_section(out, reps):
     """filterpy's per-run EKF/UKF objects against sftc's batched equations (100 runs)."""
-    from sftc.baselines import FaultEKF, FaultUKF
+    from sftc.baselines import DEFAULT_FAULT_RATE, DEFAULT_RESOLUTION, FaultEKF, FaultUKF
 
     cfg = casestudy.build_configuration("dual-sensor")
     Dd = getattr(cfg.plant, "Dd", None)
@@ -188,8 +188,9 @@ def kalman_batch_section(out, reps):
 
     for cls, key, Tf in ((FaultEKF, "kalman_batch_vs_filterpy", 300),
                          (FaultUKF, "kalman_ukf_batch_vs_filterpy", 100)):
-        make = lambda engine: cls.from_observer(cfg.observer, Dd=Dd, noise_std=0.002,  # noqa: E731
-                                                disturbance_rms=0.0026, engine=engine)
+        make = lambda engine: cls.from_observer(  # noqa: E731 (the case study's units)
+            cfg.observer, Dd=Dd, noise_std=0.002, disturbance_rms=0.0026,
+            fault_rate=DEFAULT_FAULT_RATE, resolution=DEFAULT_RESOLUTION, engine=engine)
         fast, ref = make("batched"), make("filterpy")
         dev = np.abs(run(fast, Tf) - run(ref, Tf)).max()  # also compiles the kernels
         assert dev < 1e-9, f"batched {cls.__name__} and filterpy disagree by {dev}"

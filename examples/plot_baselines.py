@@ -41,7 +41,10 @@ d = scenario.disturbance_signal()
 noise = scenario.noise(n_runs=2)                   # row i: sensor i
 
 uio = sftc.design_uio(sys2, Fs=Fs, Dd=Dd, region=sftc.Disk(0.5, 0.45))
-tuning = dict(noise_std=noise_std, disturbance_rms=scenario.disturbance_amplitude / np.sqrt(3))
+# the tuning rule's inputs, in this plant's units (mm): noise, disturbance RMS, the fault's
+# expected rate of change (0.75 mm in 0.1 s) and the sensors' resolution (1 um)
+tuning = dict(noise_std=noise_std, disturbance_rms=scenario.disturbance_amplitude / np.sqrt(3),
+              fault_rate=7.5, resolution=1e-3)
 estimators = {"uio": uio,
               "ekf": FaultEKF.from_observer(uio, **tuning),
               "ukf": FaultUKF.from_observer(uio, **tuning)}

@@ -9,11 +9,15 @@ import pytest
 
 pytest.importorskip("filterpy")
 
-from sftc.baselines import (DEFAULT_FAULT_RATE, FaultEKF, FaultUKF,  # noqa: E402
-                            kalman_tuning)
+from sftc.baselines import (DEFAULT_FAULT_RATE, DEFAULT_RESOLUTION, FaultEKF,  # noqa: E402
+                            FaultUKF, kalman_tuning)
 from sftc.exceptions import BackendUnavailableError  # noqa: E402
 
 from conftest import PAPER_A, PAPER_B, TWO_SENSOR_FS  # noqa: E402
+
+#: the tuning inputs the filters of these tests used as defaults before the rule asked for
+#: them: the case study's fault rate (mm/s) and resolution (mm)
+CASE_STUDY = dict(fault_rate=DEFAULT_FAULT_RATE, resolution=DEFAULT_RESOLUTION)
 
 
 def random_model(seed=0, n=3, p=2):
@@ -59,7 +63,7 @@ def data():
 def test_linear_filter_equals_hand_written_kalman_filter(cls, tol, data):
     Y, U, x0 = data
     sys_ = random_model()
-    est = cls(sys_, [[1.0], [0.0]], noise_std=0.1, fault_rate=3.0)
+    est = cls(sys_, [[1.0], [0.0]], noise_std=0.1, fault_rate=3.0, resolution=DEFAULT_RESOLUTION)
     ref = kalman_oracle(est.Abar, est.Bbar, est.Cbar, est.Q, est.R, est.P0, x0, Y, U)
     got = run_single(est, Y, U, x0)
     np.testing.assert_allclose(got, ref, rtol=tol, atol=tol)
@@ -74,7 +78,7 @@ def test_batch_interface_equals_single_runs(cls, engine, tol, data):
     # filterpy's objects in lock-step: the single runs' very numbers; sftc's batched
     # equations: the same to rounding (1e-9, tests/test_batched_kalman.py)
     Y, U, x0 = data
-    est = cls(random_model(), [[1.0], [0.0]], noise_std=0.1, engine=engine)
+    est = cls(random_model(), [[1.0], [0.0]], noise_std=0.1, engine=engine, **CASE_STUDY)
     X0 = np.vstack([x0, 2 * x0])
     Ys = np.stack([Y, -Y], axis=1)  # (T, N, p)
     state = est.batch_start(2, X0, Ys[0])
@@ -102,7 +106,7 @@ def test_nonlinear_ekf_equals_hand_written_ekf(data):
     x0 = np.array([0.3, 0.0])
     for analytic in (True, False):  # central differences match the analytic Jacobian
         ekf = FaultEKF(sys_, [[1.0], [0.0]], nonlinearity=phi,
-                       jacobian=jac if analytic else None, noise_std=0.2)
+                       jacobian=jac if analytic else None, noise_std=0.2, **CASE_STUDY)
         ref = kalman_oracle(ekf.Abar, ekf.Bbar, ekf.Cbar, ekf.Q, ekf.R, ekf.P0, x0,
                             0.1 * Y, U, phi=phi, jac=jac, n=1)
         np.testing.assert_allclose(run_single(ekf, 0.1 * Y, U, x0), ref,
@@ -113,8 +117,8 @@ def test_nonlinear_ukf_tracks_the_ekf(data):
     Y, U, _ = data
     sys_ = ct.ss([[0.9]], [[0.1]], [[1.0], [1.0]], 0, dt=0.01)
     kw = dict(nonlinearity=lambda x, u: 0.05 * np.sin(x), noise_std=0.2)
-    e = run_single(FaultEKF(sys_, [[1.0], [0.0]], **kw), 0.1 * Y, U, [0.3, 0.0])
-    u = run_single(FaultUKF(sys_, [[1.0], [0.0]], **kw), 0.1 * Y, U, [0.3, 0.0])
+    e = run_single(FaultEKF(sys_, [[1.0], [0.0]], **kw, **CASE_STUDY), 0.1 * Y, U, [0.3, 0.0])
+    u = run_single(FaultUKF(sys_, [[1.0], [0.0]], **kw, **CASE_STUDY), 0.1 * Y, U, [0.3, 0.0])
     assert np.max(np.abs(e - u)) < 1e-3  # weak nonlinearity: nearly the same estimate
 
 
@@ -130,12 +134,11 @@ def test_tuning_rule_values():
     np.testing.assert_allclose(np.diag(tun.Q),
                                [eps + r / 2, eps, eps + 0.25 * 4.0, (4e-3) ** 2])
     assert tun.Q[2, 3] == 0 and tun.Q[0, 2] == 0
-    exact = kalman_tuning(sys_, TWO_SENSOR_FS, Dd, noise_std=0.01, model_error=0.0)
+    exact = kalman_tuning(sys_, TWO_SENSOR_FS, Dd, noise_std=0.01, model_error=0.0, **CASE_STUDY)
     assert exact.Q[0, 0] == pytest.approx(eps, rel=1e-9)
     np.testing.assert_allclose(tun.P0[3, 3], 2 * (4e-3) ** 2)
     np.testing.assert_allclose(tun.P0[:3, :3], tun.Q[:3, :3])
     assert np.all(np.linalg.eigvalsh(tun.Q) > 0) and np.all(np.linalg.eigvalsh(tun.P0) > 0)
-    assert kalman_tuning(sys_, TWO_SENSOR_FS).rule["fault_rate"] == DEFAULT_FAULT_RATE
 
 
 def bias_run(cls, T=1500, noise=0.002):
@@ -146,7 +149,7 @@ def bias_run(cls, T=1500, noise=0.002):
     rng = np.random.default_rng(3)
     A, B, C = (np.asarray(m) for m in (sys_.A, sys_.B, sys_.C))
     x = np.zeros(3)
-    est = cls(sys_, TWO_SENSOR_FS, Dd, noise_std=noise)
+    est = cls(sys_, TWO_SENSOR_FS, Dd, noise_std=noise, **CASE_STUDY)
     est.reset(np.zeros(4))
     s = np.where(np.arange(T) >= 300, 0.5, 0.0)
     shat = []
@@ -172,7 +175,7 @@ def test_closed_loop_ekf_compensates_a_bias(two_sensor_sys):
     from sftc.simulate import LinearPlant, simulate_closed_loop
 
     plant = LinearPlant(two_sensor_sys)
-    ekf = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, noise_std=0.001)
+    ekf = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, noise_std=0.001, **CASE_STUDY)
     t = np.arange(2000) * 1e-3
     s = np.where(t >= 0.5, 0.5, 0.0)
     kw = dict(timepts=t, reference=np.full(t.size, 1.5), fault=s, Fs=TWO_SENSOR_FS,
@@ -189,19 +192,19 @@ def test_from_observer_uses_the_observers_model(two_sensor_sys):
     import sftc
 
     obs = sftc.design_uio(two_sensor_sys, Fs=TWO_SENSOR_FS, region=sftc.Disk(0.5, 0.45))
-    ekf = FaultEKF.from_observer(obs, Dd=[[0.0], [0.0], [1.0]], disturbance_rms=0.1)
+    ekf = FaultEKF.from_observer(obs, Dd=[[0.0], [0.0], [1.0]], disturbance_rms=0.1, **CASE_STUDY)
     np.testing.assert_array_equal(ekf.A, two_sensor_sys.A)
     np.testing.assert_array_equal(ekf.Fs, TWO_SENSOR_FS)
     assert ekf.Q[2, 2] > 0.009  # the given Dd is used when the observer has none
     assert ekf.plant_C.shape == (2, 3) and ekf.dt == 1e-3
     with pytest.raises(TypeError, match="descriptor"):
-        FaultEKF.from_observer(object())
+        FaultEKF.from_observer(object(), **CASE_STUDY)
 
 
 @pytest.mark.parametrize("cls", [FaultEKF, FaultUKF])
 def test_pickle_round_trip(cls, data):
     Y, U, x0 = data
-    est = cls(random_model(), [[1.0], [0.0]])
+    est = cls(random_model(), [[1.0], [0.0]], **CASE_STUDY)
     clone = pickle.loads(pickle.dumps(est))
     np.testing.assert_array_equal(run_single(clone, Y[:20], U[:20], x0),
                                   run_single(est, Y[:20], U[:20], x0))
@@ -210,29 +213,30 @@ def test_pickle_round_trip(cls, data):
 
 def test_bad_input_raises_clear_errors(two_sensor_sys):
     with pytest.raises(ValueError, match="Fs has the wrong shape: expected 2 x any"):
-        FaultEKF(two_sensor_sys, [[1.0], [0.0], [0.0]])
+        FaultEKF(two_sensor_sys, [[1.0], [0.0], [0.0]], **CASE_STUDY)
     with pytest.raises(ValueError, match="discrete time"):
-        FaultEKF(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0), [[1.0]])
+        FaultEKF(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0), [[1.0]], **CASE_STUDY)
     with pytest.raises(ValueError, match="D = 0"):
-        FaultEKF(ct.ss([[0.5]], [[1.0]], [[1.0]], [[1.0]], dt=1), [[1.0]])
+        FaultEKF(ct.ss([[0.5]], [[1.0]], [[1.0]], [[1.0]], dt=1), [[1.0]], **CASE_STUDY)
     with pytest.raises(TypeError, match="control.StateSpace"):
-        FaultEKF("sys", [[1.0]])
+        FaultEKF("sys", [[1.0]], **CASE_STUDY)
     with pytest.raises(TypeError, match="nonlinearity must be callable"):
-        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, nonlinearity=3)
+        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, nonlinearity=3, **CASE_STUDY)
     with pytest.raises(ValueError, match="give nonlinearity too"):
-        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, jacobian=lambda x, u: x)
+        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, jacobian=lambda x, u: x, **CASE_STUDY)
     with pytest.raises(ValueError, match="fault_rate must be a finite positive"):
-        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, fault_rate=0.0)
+        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, fault_rate=0.0, resolution=DEFAULT_RESOLUTION)
     with pytest.raises(ValueError, match="noise_std must be a finite non-negative"):
-        FaultUKF(two_sensor_sys, TWO_SENSOR_FS, noise_std=-1.0)
+        FaultUKF(two_sensor_sys, TWO_SENSOR_FS, noise_std=-1.0, **CASE_STUDY)
     with pytest.raises(ValueError, match="Q has the wrong shape"):
-        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, Q=np.eye(3))
-    ekf = FaultEKF(two_sensor_sys, TWO_SENSOR_FS)
+        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, Q=np.eye(3), **CASE_STUDY)
+    ekf = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, **CASE_STUDY)
     with pytest.raises(ValueError, match=r"xbar0 must have shape \(2, 4\)"):
         ekf.batch_start(2, np.zeros((2, 3)), None)
     with pytest.raises(ValueError, match="y must be a finite vector of length 2"):
         ekf.step([1.0, np.nan])
-    bad = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, nonlinearity=lambda x, u: np.zeros(2))
+    bad = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, nonlinearity=lambda x, u: np.zeros(2),
+                   **CASE_STUDY)
     with pytest.raises(ValueError, match="length 3; found shape"):
         bad.step([0.0, 0.0], [0.0])
 
@@ -253,11 +257,11 @@ def test_bad_input_raises_clear_errors(two_sensor_sys):
 def test_bad_tuning_is_refused(two_sensor_sys, kw, exc, match):
     cls = FaultUKF if "kappa" in kw else FaultEKF
     with pytest.raises(exc, match=match):
-        cls(two_sensor_sys, TWO_SENSOR_FS, **kw)
+        cls(two_sensor_sys, TWO_SENSOR_FS, **kw, **CASE_STUDY)
 
 
 def test_bad_single_run_and_batch_inputs_are_refused(two_sensor_sys):
-    ekf = FaultEKF(two_sensor_sys, TWO_SENSOR_FS)
+    ekf = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, **CASE_STUDY)
     with pytest.raises(TypeError, match="y must be a vector of numbers; found str"):
         ekf.step("ab")
     with pytest.raises(TypeError, match="u must be a vector of numbers; found str"):
@@ -286,10 +290,10 @@ def test_bad_single_run_and_batch_inputs_are_refused(two_sensor_sys):
     obs = sftc.design_uio(ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=0.1),
                           Fs=[[1.0], [0.0]], Dd=[[1.0]], region=sftc.Disk(0.0, 0.5))
     with pytest.raises(TypeError, match="Dd must be a real matrix .* found str"):
-        FaultEKF.from_observer(obs, Dd="x")
+        FaultEKF.from_observer(obs, Dd="x", **CASE_STUDY)
     # the tuning rule alone accepted more faults than outputs
     with pytest.raises(ValueError, match="Fs must have at most p = 2 columns"):
-        kalman_tuning(two_sensor_sys, np.eye(2, 3))
+        kalman_tuning(two_sensor_sys, np.eye(2, 3), **CASE_STUDY)
     from sftc.baselines import MMPFilterModel, batched
     from sftc.casestudy import MMPPlant
 
@@ -306,9 +310,9 @@ def test_missing_filterpy_names_the_extra(monkeypatch, two_sensor_sys):
     monkeypatch.setitem(sys.modules, "filterpy", None)
     monkeypatch.setitem(sys.modules, "filterpy.kalman", None)
     with pytest.raises(BackendUnavailableError, match=r"sftc\[ekf\]"):
-        FaultEKF(two_sensor_sys, TWO_SENSOR_FS)
+        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, **CASE_STUDY)
     with pytest.raises(ImportError, match="filterpy"):
-        FaultUKF(two_sensor_sys, TWO_SENSOR_FS)
+        FaultUKF(two_sensor_sys, TWO_SENSOR_FS, **CASE_STUDY)
 
 
 # ------------------------------------------------------------- physical-plant filters
@@ -435,7 +439,7 @@ def test_mmp_model_steps_with_its_own_substeps():
     from sftc.simulate import simulate_closed_loop
 
     ekf = FaultEKF.from_plant(plant, TWO_SENSOR_FS, noise_std=0.002,
-                              disturbance_rms=0.0045 / np.sqrt(3.0))
+                              disturbance_rms=0.0045 / np.sqrt(3.0), **CASE_STUDY)
     assert ekf.model.plant.substeps == 1
     t = np.arange(800) * 1e-3
     sig = simulate_closed_loop(plant, ekf, PAPER_GAINS, timepts=t,
@@ -450,11 +454,12 @@ def test_mmp_model_steps_with_its_own_substeps():
     rms = np.sqrt(np.mean(err ** 2, axis=0))
     q = np.sqrt(np.diag(ekf.Q))[:4]
     assert np.all(rms > 0) and np.all(rms < 0.25 * q), rms / q
-    assert FaultEKF.from_plant(plant, TWO_SENSOR_FS, substeps=None).model.plant is plant
+    assert FaultEKF.from_plant(plant, TWO_SENSOR_FS, substeps=None,
+                               **CASE_STUDY).model.plant is plant
     with pytest.raises(ValueError, match="substeps must be None .* found 0"):
         MMPFilterModel(plant, substeps=0)
     with pytest.raises(ValueError, match="substeps must be None .* found 1.5"):
-        FaultUKF.from_plant(plant, TWO_SENSOR_FS, substeps=1.5)
+        FaultUKF.from_plant(plant, TWO_SENSOR_FS, substeps=1.5, **CASE_STUDY)
 
 
 def test_mmp_model_steps_a_failed_run_again_with_more_substeps():
@@ -495,8 +500,8 @@ def test_from_plant_on_a_linear_plant_is_the_linear_filter(two_sensor_sys):
 
     Dd = np.array([[0.0], [0.0], [1.0]])
     ekf = FaultEKF.from_plant(LinearPlant(two_sensor_sys, Dd=Dd), TWO_SENSOR_FS,
-                              disturbance_rms=0.1)
-    ref = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, Dd, disturbance_rms=0.1)
+                              disturbance_rms=0.1, **CASE_STUDY)
+    ref = FaultEKF(two_sensor_sys, TWO_SENSOR_FS, Dd, disturbance_rms=0.1, **CASE_STUDY)
     assert ekf.model is None and ekf.model_state is None
     np.testing.assert_array_equal(ekf.Abar, ref.Abar)
     np.testing.assert_array_equal(ekf.Q, ref.Q)
@@ -509,7 +514,7 @@ def test_physical_plant_filter_in_the_closed_loop_compensates_a_bias(cls):
     from sftc.simulate import simulate_closed_loop
 
     plant = MMPPlant(nsensors=2, model="reduced")
-    est = cls.from_plant(plant, TWO_SENSOR_FS, noise_std=0.002)
+    est = cls.from_plant(plant, TWO_SENSOR_FS, noise_std=0.002, **CASE_STUDY)
     assert est.model_state is not None and est.nstates == 5
     t = np.arange(600) * 1e-3
     rng = np.random.default_rng(4)
@@ -526,14 +531,14 @@ def test_physical_plant_filter_in_the_closed_loop_compensates_a_bias(cls):
 
 def test_engine_and_model_errors(two_sensor_sys, mmp_model):
     with pytest.raises(ValueError, match="engine must be one of 'batched', 'filterpy'"):
-        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, engine="numba")
+        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, engine="numba", **CASE_STUDY)
     sys4 = ct.ss(np.eye(4), np.zeros((4, 1)), mmp_model.C, 0, dt=1e-3)
     with pytest.raises(ValueError, match="either nonlinearity"):
-        FaultEKF(sys4, TWO_SENSOR_FS, model=mmp_model, nonlinearity=lambda x, u: x)
+        FaultEKF(sys4, TWO_SENSOR_FS, model=mmp_model, nonlinearity=lambda x, u: x, **CASE_STUDY)
     with pytest.raises(TypeError, match="model must have a callable 'transition'"):
-        FaultEKF(sys4, TWO_SENSOR_FS, model=object())
+        FaultEKF(sys4, TWO_SENSOR_FS, model=object(), **CASE_STUDY)
     with pytest.raises(ValueError, match="model must have nstates = 3"):
-        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, model=mmp_model)
+        FaultEKF(two_sensor_sys, TWO_SENSOR_FS, model=mmp_model, **CASE_STUDY)
     from sftc.baselines import MMPFilterModel
 
     with pytest.raises(TypeError, match="physical MMP plant"):

@@ -8,9 +8,14 @@ pytest.importorskip("filterpy")
 
 from filterpy.kalman import MerweScaledSigmaPoints, unscented_transform  # noqa: E402
 
-from sftc.baselines import FaultEKF, FaultUKF, batched  # noqa: E402
+from sftc.baselines import (DEFAULT_FAULT_RATE, DEFAULT_RESOLUTION, FaultEKF,  # noqa: E402
+                            FaultUKF, batched)
 
 TOL = 1e-9  # the agreement required per step, states and covariances
+
+#: the tuning inputs the filters of these tests used as defaults before the rule asked for
+#: them: the case study's fault rate (mm/s) and resolution (mm)
+CASE_STUDY = dict(fault_rate=DEFAULT_FAULT_RATE, resolution=DEFAULT_RESOLUTION)
 
 
 def random_model(seed=0, n=3, p=2):
@@ -79,7 +84,8 @@ def kernels(request, monkeypatch):
 @pytest.mark.parametrize("cls", [FaultEKF, FaultUKF])
 def test_linear_filters_agree_with_filterpy_per_step(cls, linear_data, kernels):
     X0, Y, U = linear_data
-    out = run_both(lambda e: cls(random_model(), [[1.0], [0.0]], noise_std=0.1, engine=e),
+    out = run_both(lambda e: cls(random_model(), [[1.0], [0.0]], noise_std=0.1, engine=e,
+                                 **CASE_STUDY),
                    X0, Y, U)
     assert_agree(out)
     x = out["batched"][0]
@@ -90,7 +96,7 @@ def test_linear_filters_agree_with_filterpy_per_step(cls, linear_data, kernels):
 def test_ukf_with_other_sigma_point_parameters_agrees_with_filterpy(linear_data):
     X0, Y, U = linear_data
     out = run_both(lambda e: FaultUKF(random_model(1), [[1.0], [1.0]], alpha=0.3, beta=2.0,
-                                      kappa=1.0, noise_std=0.05, engine=e), X0, Y, U)
+                                      kappa=1.0, noise_std=0.05, engine=e, **CASE_STUDY), X0, Y, U)
     assert_agree(out)
 
 
@@ -102,7 +108,7 @@ def test_filters_with_a_nonlinearity_agree_with_filterpy(cls, linear_data, kerne
         return 0.05 * np.sin(x) + 0.01 * x[::-1] ** 2
 
     out = run_both(lambda e: cls(random_model(2), [[1.0], [0.0]], nonlinearity=phi,
-                                 noise_std=0.2, engine=e), X0, 0.3 * Y, U)
+                                 noise_std=0.2, engine=e, **CASE_STUDY), X0, 0.3 * Y, U)
     assert_agree(out)
 
 
@@ -157,7 +163,7 @@ def mmp_data():
 def test_physical_plant_filters_agree_with_filterpy(cls, mmp_data, kernels):
     plant, Y, U = mmp_data
     make = lambda e: cls.from_plant(plant, [[1.0], [0.0]], noise_std=0.002,  # noqa: E731
-                                    disturbance_rms=0.0026, engine=e)
+                                    disturbance_rms=0.0026, engine=e, **CASE_STUDY)
     est = make("batched")
     X0 = np.hstack([est.model_state(np.repeat(plant.initial_state()[None], 3, axis=0)),
                     np.zeros((3, 1))])
@@ -248,7 +254,7 @@ def test_kalman_option_of_campaigns_files_and_cli():
 
 def test_ukf_refuses_a_covariance_that_is_not_positive_definite(kernels):
     # both paths: the points of the posterior, and those of the prior (Q < 0 here)
-    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1)
+    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1, **CASE_STUDY)
     st = ukf.batch_start(2, np.zeros((2, 4)), None)
     st.P[1] = -np.eye(4)
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
@@ -257,8 +263,8 @@ def test_ukf_refuses_a_covariance_that_is_not_positive_definite(kernels):
     # back to reach the kernel's own check
     with pytest.raises(ValueError, match="Q must be positive semidefinite; found smallest "
                                          "eigenvalue -1"):
-        FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1, Q=-np.eye(4))
-    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1)
+        FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1, Q=-np.eye(4), **CASE_STUDY)
+    ukf = FaultUKF(random_model(), [[1.0], [0.0]], noise_std=0.1, **CASE_STUDY)
     ukf.Q = -np.eye(4)
     st = ukf.batch_start(2, np.zeros((2, 4)), None)
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):

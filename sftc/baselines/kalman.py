@@ -54,6 +54,8 @@ from .._validate import (as_matrix, as_vector, check_covariance, check_name,
                          positive_scalar)
 from ..exceptions import require
 from . import _batched_kernels, batched
+from ._iosystem import KalmanIOSystem
+from ._nonlinear import VECTORIZED, Nonlinearity, numeric_jacobian
 from .batched import BatchKalmanState
 from .physical import FILTER_SUBSTEPS
 from .tuning import (DEFAULT_FAULT_RATE, DEFAULT_RESOLUTION, KalmanTuning,  # noqa: F401
@@ -89,28 +91,15 @@ def _as_step_vector(name, value):
 ENGINES = ("batched", "filterpy")
 
 
-def _numeric_jacobian(f, x, u, h=1e-6):
-    """Central-difference Jacobian of ``f(x, u)`` in x (internal)."""
-    n = x.shape[0]
-    J = np.empty((n, n))
-    for i in range(n):
-        step = h * (1.0 + abs(x[i]))
-        xp, xm = x.copy(), x.copy()
-        xp[i] += step
-        xm[i] -= step
-        J[:, i] = (np.asarray(f(xp, u), float) - np.asarray(f(xm, u), float)) / (2 * step)
-    return J
-
-
-class _AugmentedKalman:
-    """Model, tuning and batch interface of EKF/UKF (internal)."""
+class _AugmentedKalman(KalmanIOSystem):
+    """Model, tuning, batch interface and I/O system of EKF/UKF (internal)."""
 
     _kind = "kalman"
 
     def __init__(self, sys, Fs, Dd=None, *, noise_std=0.0, disturbance_rms=0.0,
-                 fault_rate=DEFAULT_FAULT_RATE, resolution=DEFAULT_RESOLUTION,
-                 model_error=1.0, fault_dynamics=None, nonlinearity=None, jacobian=None,
-                 model=None, Q=None, R=None, P0=None, engine="batched", name=None):
+                 fault_rate=None, resolution=None, model_error=1.0, fault_dynamics=None,
+                 nonlinearity=None, jacobian=None, vectorized=None, model=None, Q=None,
+                 R=None, P0=None, engine="batched", name=None):
         A, B, C, dt = model_matrices(sys)
         n, p = A.shape[0], C.shape[0]
         self._Fs = as_matrix("Fs", Fs, (p, None))
@@ -123,9 +112,9 @@ class _AugmentedKalman:
                                                                 allow_empty=True)
         self.As = np.eye(q) if fault_dynamics is None else as_matrix(
             "fault_dynamics", fault_dynamics, (q, q))
-        if nonlinearity is not None and not callable(nonlinearity):
-            raise TypeError("nonlinearity must be callable phi(x, u) -> R^n; "
-                            f"found {type(nonlinearity).__name__}")
+        if vectorized not in VECTORIZED:
+            raise ValueError(f"vectorized must be None, True or False; found {vectorized!r}")
+        self._nl = None if nonlinearity is None else Nonlinearity(nonlinearity, n, vectorized)
         if jacobian is not None and not callable(jacobian):
             raise TypeError("jacobian must be callable dphi/dx(x, u) -> (n, n); "
                             f"found {type(jacobian).__name__}")
@@ -238,7 +227,7 @@ class _AugmentedKalman:
         --------
         >>> from sftc.plants.mmp import MMPPlant
         >>> ekf = FaultEKF.from_plant(MMPPlant(nsensors=2, model="reduced"), [[1.0], [0.0]],
-        ...                           noise_std=0.002)
+        ...                           noise_std=0.002, fault_rate=7.5)   # mm, mm/s
         >>> ekf.nstates, ekf.model is not None
         (5, True)
         """
@@ -299,16 +288,11 @@ class _AugmentedKalman:
                 f"engine={self.engine!r})")
 
     # model ---------------------------------------------------------------------------
-    def _phi(self, x, u):
-        """The checked nonlinearity ``phi(x, u)`` (internal)."""
-        n = self.nplant
-        phi = np.asarray(self.nonlinearity(x, u), float).reshape(-1)
-        if phi.shape != (n,):
-            raise ValueError(f"nonlinearity(x, u) must return a vector of length {n}; "
-                             f"found shape {phi.shape}")
-        if not np.all(np.isfinite(phi)):
-            raise ValueError(f"nonlinearity(x, u) returned non-finite values at x={x}")
-        return phi
+    @property
+    def vectorized(self):
+        """Whether ``nonlinearity`` is called once per batch (None: not decided yet, or
+        no nonlinearity; see ``vectorized`` of :class:`FaultEKF`)."""
+        return None if self._nl is None else self._nl.vectorized
 
     def transition(self, xbar, u):
         """Augmented transition ``[f(x, u); A_s s]`` (noise-free), one run."""
@@ -317,7 +301,7 @@ class _AugmentedKalman:
             return self.batch_transition(xbar[None], np.asarray(u, float)[None])[0]
         out = self.Abar @ xbar + self.Bbar @ u
         if self.nonlinearity is not None:
-            out[:self.nplant] += self._phi(xbar[:self.nplant], u)
+            out[:self.nplant] += self._nl(xbar[:self.nplant], u)
         return out
 
     def transition_jacobian(self, xbar, u):
@@ -332,7 +316,7 @@ class _AugmentedKalman:
         elif self.jacobian is not None:
             J[:n, :n] += as_matrix("jacobian(x, u)", self.jacobian(xbar[:n], u), (n, n))
         else:
-            J[:n, :n] += _numeric_jacobian(self._phi, np.array(xbar[:n], float), u)
+            J[:n, :n] += numeric_jacobian(self._nl, np.array(xbar[:n], float), u)
         return J
 
     def batch_transition(self, Xbar, U):
@@ -341,7 +325,8 @@ class _AugmentedKalman:
         Examples
         --------
         >>> import control as ct, numpy as np
-        >>> ekf = FaultEKF(ct.ss([[0.5]], [[1.0]], [[1.0]], 0, dt=1.0), [[1.0]])
+        >>> ekf = FaultEKF(ct.ss([[0.5]], [[1.0]], [[1.0]], 0, dt=1.0), [[1.0]],
+        ...                noise_std=0.1, fault_rate=1.0)
         >>> ekf.batch_transition(np.array([[2.0, 0.3]]), np.array([[1.0]])).tolist()
         [[2.0, 0.3]]
         """
@@ -350,8 +335,7 @@ class _AugmentedKalman:
         if self.model is not None:
             out[:, :n] = self.model.transition(Xbar[:, :n], U)
         elif self.nonlinearity is not None:
-            for i in range(Xbar.shape[0]):
-                out[i, :n] += self._phi(Xbar[i, :n], U[i])
+            out[:, :n] += self._nl.rows(Xbar[:, :n], U)
         return out
 
     def _batch_transition_and_jacobian(self, Xbar, U):
@@ -372,6 +356,9 @@ class _AugmentedKalman:
             J[:, :n, :n] = Jx
             return out, J
         out = self.batch_transition(Xbar, U)
+        if self.jacobian is None:  # central differences, all runs at once
+            J[:, :n, :n] += self._nl.jacobian_rows(np.array(Xbar[:, :n], float), U)
+            return out, J
         for i in range(Xbar.shape[0]):
             J[i] = self.transition_jacobian(Xbar[i], U[i])
         return out, J
@@ -387,7 +374,8 @@ class _AugmentedKalman:
         Examples
         --------
         >>> import control as ct
-        >>> FaultEKF(ct.ss([[0.5]], [[1.0]], [[1.0]], 0, dt=1.0), [[1.0]]).model_state is None
+        >>> FaultEKF(ct.ss([[0.5]], [[1.0]], [[1.0]], 0, dt=1.0), [[1.0]], noise_std=0.1,
+        ...          fault_rate=1.0).model_state is None
         True
         """
         return None if self.model is None else self.model.model_state
@@ -523,11 +511,20 @@ class FaultEKF(_AugmentedKalman):
         Disturbance matrix of the model.
     noise_std, disturbance_rms, fault_rate, resolution, model_error, fault_dynamics
         Inputs of the tuning rule :func:`kalman_tuning` (and ``A_s`` of the fault
-        model, identity: random walk).
+        model, identity: random walk). ``fault_rate`` is required, and ``resolution``
+        when ``noise_std`` is 0; no default is in the case study's units.
     nonlinearity : callable, optional
         ``phi(x, u) -> R^n`` added to ``A x + B u`` (the Lipschitz term of (37)).
     jacobian : callable, optional
         ``dphi/dx (x, u) -> (n, n)``; central differences when omitted.
+    vectorized : {None, True, False}
+        Whether the batched engine calls ``nonlinearity`` once for the M states of a batch
+        as columns (``x`` (n, M), ``u`` (m, M) -> (n, M), as
+        :class:`~sftc.plants.base.NonlinearPlant`; also for the central differences)
+        instead of once per run. None (default): batched if, on the first batch, it
+        gives the per-run results to 1e-12 relative, else the loop (e.g. for
+        ``np.linalg.norm(x)``); the decision is in :attr:`vectorized`. True: batched
+        (an error if the shape is wrong); False: the loop.
     model : object, optional
         A plant model replacing ``A x + B u`` as the transition (see
         :meth:`from_plant`): batched ``transition(x (M, n), u (M, m)) -> (M, n)``,
@@ -566,7 +563,7 @@ class FaultEKF(_AugmentedKalman):
     --------
     >>> import control as ct, numpy as np
     >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=1e-3)
-    >>> ekf = FaultEKF(sys, Fs=[[1.0], [0.0]], fault_rate=100.0)
+    >>> ekf = FaultEKF(sys, Fs=[[1.0], [0.0]], noise_std=1e-3, fault_rate=100.0)
     >>> for k in range(400):                  # x = 0, bias 0.5 on sensor 0
     ...     xhat = ekf.step([0.5, 0.0], [0.0])
     >>> np.round(xhat, 3).tolist()
@@ -652,8 +649,9 @@ class FaultUKF(_AugmentedKalman):
     ----------
     sys, Fs, Dd, noise_std, disturbance_rms, fault_rate, resolution, model_error
         As for :class:`FaultEKF`; also ``fault_dynamics``.
-    nonlinearity : callable, optional
-        ``phi(x, u) -> R^n`` added to ``A x + B u`` (no Jacobian needed).
+    nonlinearity, vectorized : optional
+        ``phi(x, u) -> R^n`` added to ``A x + B u`` (no Jacobian needed), as for
+        :class:`FaultEKF`.
     model : object, optional
         A plant model replacing the transition, as for :class:`FaultEKF`.
     engine : {"batched", "filterpy"}
@@ -678,7 +676,7 @@ class FaultUKF(_AugmentedKalman):
     --------
     >>> import control as ct, numpy as np
     >>> sys = ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=1e-3)
-    >>> ukf = FaultUKF(sys, Fs=[[1.0], [0.0]], fault_rate=100.0)
+    >>> ukf = FaultUKF(sys, Fs=[[1.0], [0.0]], noise_std=1e-3, fault_rate=100.0)
     >>> for k in range(400):
     ...     xhat = ukf.step([0.5, 0.0], [0.0])
     >>> np.round(xhat, 3).tolist()

@@ -26,6 +26,7 @@ How to add an estimator
 import math
 
 from ..baselines.kalman import ENGINES
+from ..baselines.tuning import DEFAULT_RESOLUTION
 
 #: estimators known to :func:`run_campaign` (extend with :func:`register_estimator`)
 ESTIMATORS = ("uio", "ekf", "ukf", "ekf-nl", "ukf-nl", "none")
@@ -51,6 +52,7 @@ def _kalman(cls_name):
         drms = campaign.disturbance_amplitude / math.sqrt(3.0) if campaign.disturbance else 0.0
         return cls.from_observer(obs, Dd=Dd, noise_std=campaign.measurement_noise,
                                  disturbance_rms=drms, fault_rate=campaign.fault_rate,
+                                 resolution=DEFAULT_RESOLUTION,  # the case study's, mm
                                  engine=campaign.kalman, name=cls_name)
     return factory
 
@@ -72,6 +74,7 @@ def _kalman_plant(cls_name):
         return cls.from_plant(cfg.plant, cfg.Fs, substeps=campaign.filter_substeps,
                               noise_std=campaign.measurement_noise,
                               disturbance_rms=drms, fault_rate=campaign.fault_rate,
+                              resolution=DEFAULT_RESOLUTION,  # the case study's, mm
                               engine=campaign.kalman, name=f"{cls_name} (plant model)")
     return factory
 

@@ -578,7 +578,8 @@ def estimator_cost(estimator, *, N=1, steps=2000, seed=0):
     --------
     >>> import control as ct
     >>> from sftc.baselines import FaultEKF
-    >>> ekf = FaultEKF(ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=1e-3), [[1.0], [0.0]])
+    >>> ekf = FaultEKF(ct.ss([[0.9]], [[1.0]], [[1.0], [1.0]], 0, dt=1e-3), [[1.0], [0.0]],
+    ...                noise_std=0.01, fault_rate=1.0)
     >>> estimator_cost(ekf, steps=50) > 0
     True
     """
