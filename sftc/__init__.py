@@ -90,6 +90,7 @@ _LAZY = {
     "BackendUnavailableError": "sftc.exceptions",
     "CertificateWarning": "sftc.exceptions",
     "KernelCacheWarning": "sftc.exceptions",
+    "OpenLoopModeWarning": "sftc.exceptions",
     "NotFittedError": "sftc.exceptions",
 }
 
