@@ -12,7 +12,7 @@ from . import _kernels
 from ._loop import check_steps, step_range
 from .plants.base import LinearPlant
 
-__all__ = ["RECORDABLE", "check_deferred", "check_record", "dummies", "fast_supported",
+__all__ = ["BOOLEAN", "RECORDABLE", "check_deferred", "check_record", "dummies", "fast_supported",
            "uio_class", "run_compiled"]
 
 
@@ -46,8 +46,10 @@ def check_deferred(t, chk=None, arrays=None):
 
 
 RECORDABLE = ("position", "measured", "compensated", "feedback", "xhat", "shat", "residual",
-              "alarm", "control", "states")
-_RUN_BY_TIME = ("position", "feedback", "alarm", "control")  # (N, T); the others (N, ., T)
+              "alarm", "control", "states", "compensating")
+BOOLEAN = ("alarm", "compensating")
+# (N, T) for one loop; the others, and feedback and control of several loops, (N, ., T)
+_RUN_BY_TIME = ("position", "feedback", "alarm", "control", "compensating")
 
 
 _RECORDS = {}
@@ -87,7 +89,7 @@ def dummies():
     if not _DUMMIES:
         shared = {(nd, b): np.empty((1,) * nd, bool if b else float)
                   for nd in (2, 3) for b in (False, True)}
-        _DUMMIES.update({name: shared[(2 if name in _RUN_BY_TIME else 3, name == "alarm")]
+        _DUMMIES.update({name: shared[(2 if name in _RUN_BY_TIME else 3, name in BOOLEAN)]
                          for name in RECORDABLE})
     return dict(_DUMMIES)
 
@@ -100,12 +102,22 @@ def _lead(arr):
 
 
 def fast_supported(plant, observer, ctrl):
-    return (type(plant) is LinearPlant and plant.ninputs == 1 and plant.ndisturbances <= 1
-            and type(observer) is uio_class() and observer.ninputs == 1
+    """Whether the compiled kernel covers this loop: a LinearPlant with at most one
+    disturbance channel, a linear UnknownInputObserver (no operating point, no
+    feedthrough) on the controlled inputs, one PID or a list of PIDs with the error's
+    derivative and clamping anti-windup."""
+    pids = getattr(ctrl, "pids", None)  # None: a python-control controller
+    if pids is None or type(plant) is not LinearPlant or plant.ndisturbances > 1 \
+            or type(observer) is not uio_class():
+        return False
+    nc, m = len(plant.controls), plant.ninputs
+    # the observer reads the controlled inputs (in the controller's order), or all the
+    # plant's inputs when those are all controlled (the kernel permutes its columns)
+    return (observer.ninputs in ((nc,) if nc < m else (nc, m))
             and observer.operating_point is None
             and not np.asarray(observer.descriptor.D).any()
-            and ctrl.derivative == "error"
-            and (ctrl.output_limits is None or ctrl.anti_windup == "clamp"))
+            and all(c.derivative == "error"
+                    and (c.output_limits is None or c.anti_windup == "clamp") for c in pids))
 
 
 _UIO = []
@@ -120,18 +132,20 @@ def uio_class():
 
 
 def run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z, mask,
-                  feedback, Fs, u_op, out, rec, no_noise, t):
+                 law, Fs, u_op, hold, out, rec, no_noise, t):
     """Run the compiled loop; returns its input checks (``chk`` of the kernel).
 
-    ``rec``: the recorded outputs' flags (tuple, array) of :func:`check_record`; ``Z``:
-    the observer's initial states, or None for the kernel's own ``z_0`` of
-    ``observer_initial="exact"``."""
+    ``ctrl``: the batched PIDs (``sftc._controllers``); ``rec``: the recorded outputs'
+    flags (tuple, array) of :func:`check_record`; ``Z``: the observer's initial states,
+    or None for the kernel's own ``z_0`` of ``observer_initial="exact"``."""
     rec, rec_flags = rec
     _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
+    pids = ctrl.pids
+    nl = len(pids)
     # threads pay off only with several runs per thread
     kernel = _kernels.specialized(
         "closed_loop_linear", parallel=len(X) >= 8, n=plant.nstates, p=plant.noutputs,
-        q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults, rec=rec)
+        q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults, nl=nl, rec=rec)
     nb, nm = observer.nstates, observer.nplant
     # the residual's prediction matrix on [xhat; shat]: C_bar = [C, Fs] for (55), [C, 0]
     # for the fault residual (SensorFaultCompensator.residual)
@@ -139,20 +153,30 @@ def run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z, 
     Cres[:, :nm] = observer.plant_C
     if residual == "paper":
         Cres[:, nm:] = Fo
-    lo, hi = ctrl.output_limits if ctrl.output_limits is not None else (0.0, 0.0)
+    # an observer on all the plant's inputs (all controlled): its columns in loop order
+    SB = observer.SB if observer.ninputs == nl else observer.SB[:, list(plant.controls)]
+    u_op = (u_op,) if type(u_op) is float else u_op  # a float for one loop
+    loops = np.array([(c.Kp, c.Ki, c.Kd, c.output_limits is not None,
+                       *(c.output_limits or (0.0, 0.0)), fb, uo)
+                      for c, fb, uo in zip(pids, law.feedback, u_op)], float)
     c = np.ascontiguousarray
     W = plant._W if plant.ndisturbances else np.zeros((plant.nstates, 1))
-    chk = np.empty((len(X), 7))
-    kernel(c(plant.A), c(plant.B), c(plant.C), c(W), c(Fs), c(observer.SA),
+    N, T = len(X), t.shape[0]
+    R = _lead(R)
+    R = R.reshape(R.shape[0], nl, T)  # one loop: (N, T) as (N, 1, T)
+    fbk, u = out["feedback"], out["control"]
+    if fbk.ndim == 2:  # one loop: (N, T) as (N, 1, T)
+        fbk = fbk[:, None, :]
+    if u.ndim == 2:
+        u = u[:, None, :]
+    chk = np.empty((N, 7))
+    kernel(c(plant.A), c(plant._Bu), c(plant.C), c(W), c(Fs), c(observer.SA),
            c(observer.L1), c(observer.descriptor.C), c(observer.H), c(observer.L),
-           c(observer.SB), c(Fo), c(Cres),
-           thr, ctrl.Kp, ctrl.Ki, ctrl.Kd, ctrl.dt,
-           ctrl.output_limits is not None, float(lo), float(hi),
-           _lead(R), _lead(S), _lead(Dist),
-           V if no_noise else _lead(V),
-           c(X), np.empty((1, 1)) if Z is None else c(Z), Z is None, c(mask), int(feedback),
-           float(u_op), int(plant.position_index), rec_flags,
-           out["position"], out["measured"], out["compensated"], out["feedback"],
-           out["xhat"], out["shat"], out["residual"], out["alarm"], out["control"],
-           out["states"], t, chk)
+           c(SB), c(Fo), c(Cres), thr, loops, pids[0].dt,
+           R, _lead(S), _lead(Dist), V if no_noise else _lead(V),
+           c(X), np.empty((1, 1)) if Z is None else c(Z), Z is None, c(mask),
+           int(hold), int(plant.position_index), rec_flags,
+           out["position"], out["measured"], out["compensated"], fbk,
+           out["xhat"], out["shat"], out["residual"], out["alarm"], u,
+           out["states"], out["compensating"], t, chk)
     return chk

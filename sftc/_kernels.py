@@ -66,10 +66,11 @@ def get(name):
 _DIM_LINES = {
     "closed_loop_linear": {"n": "    n = A.shape[0]\n", "p": "    p = C.shape[0]\n",
                            "q": "    q = Fs.shape[1]\n", "nb": "    nb = SA.shape[0]\n",
-                           "qo": "    qo = Fo.shape[1]\n",
+                           "qo": "    qo = Fo.shape[1]\n", "nl": "    nl = loops.shape[0]\n",
                            "rec": "    r_pos, r_meas, r_comp, r_fb, r_xh, r_sh, r_res, r_al, "
-                                  "r_u, r_x = (\n        rec[0], rec[1], rec[2], rec[3], "
-                                  "rec[4], rec[5], rec[6], rec[7], rec[8], rec[9])\n"},
+                                  "r_u, r_x, r_on = (\n        rec[0], rec[1], rec[2], "
+                                  "rec[3], rec[4], rec[5], rec[6], rec[7], rec[8], rec[9],\n"
+                                  "        rec[10])\n"},
 }
 
 
@@ -166,15 +167,21 @@ def _uio_record(SA, L1, Cb, SB, L, Yeff, U, z0, Z):
             z[i] = zn[i]
 
 
-def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp, Ki, Kd, dt,
-                        has_limits, lo, hi, R, S, Dist, V, X0, Z0, z_exact, mask, fb, u_op,
-                        pidx, rec, pos, meas, comp, fbk, xh, sh, res, alarm, ctrl, states, t,
-                        chk):
-    """Linear plant + linear UIO + compensation (56) + PID, runs in parallel.
+def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, loops, dt,
+                        R, S, Dist, V, X0, Z0, z_exact, mask, hold, pidx, rec, pos, meas,
+                        comp, fbk, xh, sh, res, alarm, ctrl, states, compensating, t, chk):
+    """Linear plant + linear UIO + compensation (56) + PIDs, runs in parallel.
 
     Same arithmetic as the numpy loop of :func:`sftc.simulate.simulate_closed_loop`
     (y_op = 0 for a linear plant); ``Cres`` is the residual's prediction matrix acting
     on the augmented estimate ([C, 0] for the fault residual, C_bar for (55)).
+    ``nl`` loops, one row of ``loops`` each, ``(Kp, Ki, Kd, has_limits, lo, hi, fb,
+    u_op)``: PID ``l`` drives the plant input of column ``l`` of ``B`` (the controlled
+    inputs' columns) from ``yc[fb]`` and ``R[:, l]``; the observer gets ``u - u_op``
+    through the columns of ``SB`` (one packed argument: a compiled call's dispatch cost
+    grows with the number of arguments). ``R``, ``fbk`` and ``ctrl`` have a
+    loop axis (N, nl, T). The switch keeps compensation on ``hold`` samples after the
+    last alarm (``SensorFaultCompensator.switch``): one countdown per run.
     Inputs ``R``, ``S``, ``Dist``, ``V`` may have a leading run axis of length 1
     (broadcast to every run); ``V`` with a time axis of length 1 means no noise.
     ``rec`` flags which outputs are recorded, in the order of the output arrays; an
@@ -191,7 +198,7 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
     (``v * 0`` is 0 for finite ``v``, NaN for inf and NaN).
 
     Why one long function: numba compiles it as one kernel, and each time step's six
-    stages (measure, correct (19), residual and alarm (55)-(56), compensate, PID, advance
+    stages (measure, correct (19), residual and alarm (55)-(56), compensate, PIDs, advance
     plant and observer) are written out inline over the run index so that every
     intermediate stays in registers or a per-thread scratch row; a call per stage would
     cost a function boundary per stage, run and sample (the loop's whole budget is a few
@@ -199,16 +206,28 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
     against the numpy loop (``tests/test_fast.py``: every signal to 1e-9, alarms equal).
     """
     N = X0.shape[0]
-    T = R.shape[1]
+    T = R.shape[2]
     n = A.shape[0]
     p = C.shape[0]
     q = Fs.shape[1]
     nb = SA.shape[0]
     qo = Fo.shape[1]
+    nl = loops.shape[0]
     nm = nb - qo
     noise = V.shape[2] > 1
-    r_pos, r_meas, r_comp, r_fb, r_xh, r_sh, r_res, r_al, r_u, r_x = (
-        rec[0], rec[1], rec[2], rec[3], rec[4], rec[5], rec[6], rec[7], rec[8], rec[9])
+    Kp, Ki, Kd, lo, hi, u_op = (loops[:, 0], loops[:, 1], loops[:, 2], loops[:, 4],
+                                loops[:, 5], loops[:, 7])
+    has_limits = np.empty(nl, np.bool_)
+    fb = np.empty(nl, np.int64)
+    for c in range(nl):
+        has_limits[c] = loops[c, 3] != 0.0
+        fb[c] = int(loops[c, 6])
+    fb0 = fb[0]
+    Kp0, Ki0, Kd0, lim0, lo0, hi0, uop0 = (Kp[0], Ki[0], Kd[0], has_limits[0], lo[0], hi[0],
+                                           u_op[0])
+    r_pos, r_meas, r_comp, r_fb, r_xh, r_sh, r_res, r_al, r_u, r_x, r_on = (
+        rec[0], rec[1], rec[2], rec[3], rec[4], rec[5], rec[6], rec[7], rec[8], rec[9],
+        rec[10])
     # a row of C that selects one state (one entry 1, the others 0) is read directly:
     # the same number as the product for a finite state, and the measurement is on the
     # loop's critical path (x -> y -> u -> x); the same for the residual's rows (Cres =
@@ -242,13 +261,18 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
         r_k = np.empty(p)
         xhat = np.empty(nb)
         yc = np.empty(p)
+        I = np.zeros(nl)  # the PIDs' integrals, last errors, outputs (loops 1, ...)
+        e_prev = np.zeros(nl)
+        u = np.empty(nl)
+        uo = np.empty(nl)
+        I0 = 0.0  # loop 0's
+        ep0 = 0.0
         for a in range(n):
             x[a] = X0[i, a]
         if not z_exact:
             for a in range(nb):
                 z[a] = Z0[i, a]
-        I = 0.0
-        e_prev = 0.0
+        left = 0  # samples of hold left
         t_lo = np.inf
         t_hi = -np.inf
         bad_t = t[0] * 0.0
@@ -265,7 +289,8 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                 bad_t += step * 0.0
                 t_lo = step if step < t_lo else t_lo
                 t_hi = step if step > t_hi else t_hi
-            bad_r += R[iR, k] * 0.0
+            for c in range(nl):
+                bad_r += R[iR, c, k] * 0.0
             bad_d += Dist[iD, k] * 0.0
             # 1. measurement (C x + Fs s) + v, the numpy loop's order
             for r in range(p):
@@ -283,7 +308,7 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                     acc += V[iV, r, k]
                     bad_v += V[iV, r, k] * 0.0
                 y[r] = acc
-                if r == fb:
+                if r == fb0:
                     yfb = acc
             if k == 0 and z_exact:  # z_0 = xbar_0 - H y_0, UnknownInputObserver.batch_start
                 for a in range(nb):
@@ -311,40 +336,71 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                 if abs(acc) > rmax:
                     rmax = abs(acc)
             on = rmax > thr
-            # 4. compensation (56)
+            # 4. compensation (56), on while the alarm is or hold is left
+            act = (on or left > 0) and mask[i]
+            if on:
+                left = hold
+            elif left > 0:
+                left -= 1
             for r in range(p):
                 corr = 0.0
-                if on and mask[i]:
+                if act:
                     for j in range(qo):
                         corr += Fo[r, j] * xhat[nm + j]
-                if r == fb:
+                if r == fb0:
                     ycfb = yfb - corr
                     yc[r] = ycfb
                 else:
                     yc[r] = y[r] - corr
-            # 5. PID (sftc.pid: backward Euler I, backward difference D, e_{-1} = e_0)
-            e = R[iR, k] - ycfb
+            # 5. PIDs (sftc.pid: backward Euler I, backward difference D, e_{-1} = e_0);
+            #    loop 0's state in scalars (the critical path y -> u -> x), the others'
+            #    in arrays
+            e = R[iR, 0, k] - ycfb
             if k == 0:
-                e_prev = e
-            pterm = Kp * e
-            dterm = Kd * (e - e_prev) / dt
-            inc = Ki * dt * e
-            icand = I + inc
+                ep0 = e
+            pterm = Kp0 * e
+            dterm = Kd0 * (e - ep0) / dt
+            inc = Ki0 * dt * e
+            icand = I0 + inc
             v = pterm + icand + dterm
-            if has_limits:
-                freeze = (v > hi and inc > 0) or (v < lo and inc < 0)
-                inew = I if freeze else icand
-                u = pterm + inew + dterm
-                if u > hi:
-                    u = hi
-                elif u < lo:
-                    u = lo
+            if lim0:
+                freeze = (v > hi0 and inc > 0) or (v < lo0 and inc < 0)
+                inew = I0 if freeze else icand
+                u0 = pterm + inew + dterm
+                if u0 > hi0:
+                    u0 = hi0
+                elif u0 < lo0:
+                    u0 = lo0
             else:
                 inew = icand
-                u = v
-            I = inew
-            e_prev = e
-            uo = u - u_op
+                u0 = v
+            I0 = inew
+            ep0 = e
+            uo0 = u0 - uop0
+            for c in range(1, nl):
+                e = R[iR, c, k] - yc[fb[c]]
+                if k == 0:
+                    e_prev[c] = e
+                pterm = Kp[c] * e
+                dterm = Kd[c] * (e - e_prev[c]) / dt
+                inc = Ki[c] * dt * e
+                icand = I[c] + inc
+                v = pterm + icand + dterm
+                if has_limits[c]:
+                    freeze = (v > hi[c] and inc > 0) or (v < lo[c] and inc < 0)
+                    inew = I[c] if freeze else icand
+                    uc = pterm + inew + dterm
+                    if uc > hi[c]:
+                        uc = hi[c]
+                    elif uc < lo[c]:
+                        uc = lo[c]
+                else:
+                    inew = icand
+                    uc = v
+                I[c] = inew
+                e_prev[c] = e
+                u[c] = uc
+                uo[c] = uc - u_op[c]
             # 6. observer and plant updates; F z = Sigma A z - L1 (C_bar z), as in
             #    UnknownInputObserver.batch_advance
             for r in range(p):
@@ -358,7 +414,10 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                     acc += SA[a, b] * z[b]
                 for r in range(p):
                     acc -= L1[a, r] * cz[r]
-                acc += SB[a, 0] * uo
+                su = SB[a, 0] * uo0
+                for c in range(1, nl):
+                    su += SB[a, c] * uo[c]
+                acc += su
                 for r in range(p):
                     acc += L[a, r] * y[r]
                 zn[a] = acc
@@ -366,7 +425,10 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                 acc = A[a, 0] * x[0]  # (A x + B u) + W d, the numpy loop's order
                 for b in range(1, n):
                     acc += A[a, b] * x[b]
-                xn[a] = (acc + B[a, 0] * u) + Dd[a, 0] * Dist[iD, k]
+                bu = B[a, 0] * u0
+                for c in range(1, nl):
+                    bu += B[a, c] * u[c]
+                xn[a] = (acc + bu) + Dd[a, 0] * Dist[iD, k]
             # 7. record (all stores together, after the arithmetic of the step)
             if r_pos:
                 pos[i, k] = x[pidx]
@@ -387,11 +449,16 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, Kp
                 for j in range(qo):
                     sh[i, j, k] = xhat[nm + j]
             if r_fb:
-                fbk[i, k] = yc[fb]
+                for c in range(nl):
+                    fbk[i, c, k] = yc[fb[c]]
             if r_al:
                 alarm[i, k] = on
+            if r_on:
+                compensating[i, k] = act
             if r_u:
-                ctrl[i, k] = u
+                ctrl[i, 0, k] = u0
+                for c in range(1, nl):
+                    ctrl[i, c, k] = u[c]
             z, zn = zn, z  # swap the buffers instead of copying
             x, xn = xn, x
         chk[i, 0] = t_lo

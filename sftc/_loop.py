@@ -1,7 +1,8 @@
 """What the closed-loop simulator and the python-control interconnection share (internal).
 
-The sampling-time checks of a loop (every part at one ``dt``, ``timepts`` uniform) and
-the settings of a PID given as gains or as a :class:`sftc.PID`.
+The sampling-time checks of a loop (every part at one ``dt``, ``timepts`` uniform; the
+controller one PID, a list of them or a python-control system) and the settings of a
+PID given as gains or as a :class:`sftc.PID`.
 """
 
 import math
@@ -55,10 +56,14 @@ def check_timing(timepts, plant, observer, pid, deferred=False):
     source = "timepts"
     items = [("plant", getattr(plant, "dt", None)),
              ("observer", None if observer is None else getattr(observer, "dt", None))]
-    if isinstance(pid, PID):
-        items.append(("pid", pid.dt))
-    elif isinstance(pid, dict) and "dt" in pid:
-        items.append(("pid", pid["dt"]))
+    for name, c in ([("pid", pid)] if not isinstance(pid, (list, tuple)) else
+                    [(f"pid[{i}]", c) for i, c in enumerate(pid)]):
+        if isinstance(c, PID):
+            items.append((name, c.dt))
+        elif isinstance(c, dict) and "dt" in c:
+            items.append((name, c["dt"]))
+        elif hasattr(c, "isdtime") and hasattr(c, "dt"):  # a python-control controller
+            items.append(("controller", c.dt))
     for name, value in items:
         if value is None or value is True:
             continue
@@ -76,7 +81,7 @@ def check_timing(timepts, plant, observer, pid, deferred=False):
     return t, 1.0 if dt is None else dt
 
 
-def pid_settings(pid):
+def pid_settings(pid, name="pid"):
     """The keyword arguments of :class:`sftc.PID` that ``pid`` (gains or a PID) gives."""
     if isinstance(pid, PID):
         return dict(Kp=pid.Kp, Ki=pid.Ki, Kd=pid.Kd, output_limits=pid.output_limits,
@@ -84,9 +89,13 @@ def pid_settings(pid):
     if isinstance(pid, dict):
         settings = {k: v for k, v in pid.items() if k != "dt"}
         if "n_runs" in settings:
-            raise TypeError("pid must not set n_runs (the simulator sets it); found n_runs")
+            raise TypeError(f"{name} must not set n_runs (the simulator sets it); found "
+                            "n_runs")
         missing = [k for k in ("Kp", "Ki", "Kd") if k not in settings]
         if missing:
-            raise ValueError(f"pid must give Kp, Ki and Kd; missing {', '.join(missing)}")
+            raise ValueError(f"{name} must give Kp, Ki and Kd; missing {', '.join(missing)}")
         return settings
-    raise TypeError(f"pid must be a dict of gains or a sftc.PID; found {type(pid).__name__}")
+    raise TypeError(f"{name} must be a dict of gains or a sftc.PID"
+                    + (", a list of them or a discrete control.StateSpace or "
+                       "NonlinearIOSystem" if name == "pid" else "")
+                    + f"; found {type(pid).__name__}")

@@ -66,7 +66,6 @@ True
 True
 """
 
-import numbers
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -74,11 +73,12 @@ import numpy as np
 
 from . import _kernels
 from ._closed_loop import (RECORDABLE, check_deferred, check_record,  # noqa: F401
-                           dummies, fast_supported, run_compiled, uio_class)
-from ._loop import check_timing, pid_settings
-from ._validate import as_matrix, brief, check_choice, describe, positive_scalar
-from .detection import SensorFaultCompensator
-from .pid import PID
+                           fast_supported, run_compiled, uio_class)
+from ._controllers import batch_reference, controller_law, reference_runs
+from ._controllers import start as start_controller
+from ._loop import check_timing
+from ._numpy_loop import Estimator, outputs, run_numpy
+from ._validate import as_int, as_matrix, brief, describe
 from .plants.base import BatchPlant, LinearPlant, NonlinearPlant, as_plant
 
 __all__ = ["BatchPlant", "SensorFaultHook", "LinearPlant", "NonlinearPlant", "as_plant",
@@ -171,6 +171,7 @@ class ClosedLoopSignals:
     control: np.ndarray
     fault: np.ndarray
     states: np.ndarray
+    compensating: np.ndarray = None
 
     def to_response(self, run=0):
         """One run as a ``control.TimeResponseData`` with labelled outputs (all signals
@@ -220,8 +221,9 @@ class ClosedLoopSignals:
 
 def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None, Fs=None,
                          disturbance=None, noise=None, sensor_fault=None, sftc=True,
-                         threshold=None, residual="fault", feedback=0, initial_state=None,
-                         observer_initial="exact", Dd=None, backend="auto", record=None):
+                         threshold=None, residual="fault", feedback=None, initial_state=None,
+                         observer_initial="exact", Dd=None, backend="auto", record=None,
+                         control_inputs=None, hold=0):
     """Simulate N closed loops with sensor fault compensation, vectorised across runs.
 
     Parameters
@@ -330,14 +332,32 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     >>> round(float(sig.shat[1, 0, -1]), 2)     # the fault estimate
     0.1
     """
+    return _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance,
+                     noise, sensor_fault, sftc, threshold, residual, feedback, initial_state,
+                     observer_initial, Dd, backend, record, control_inputs, hold)
+
+
+def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, noise,
+              sensor_fault, sftc, threshold, residual, feedback, initial_state,
+              observer_initial, Dd, backend, record, control_inputs, hold):
+    """:func:`simulate_closed_loop` (its docstring is the documentation)."""
     plant = as_plant(plant, Dd)
+    law = controller_law(pid, feedback, control_inputs, int(getattr(plant, "ninputs", 1)),
+                         int(plant.noutputs))
+    if law.controls != getattr(plant, "controls", (0,)):  # which inputs are driven
+        if not isinstance(plant, (LinearPlant, NonlinearPlant)):
+            raise ValueError(f"control_inputs {list(law.controls)} needs a StateSpace or "
+                             "NonlinearIOSystem plant; a BatchPlant has one controlled "
+                             "input, u[0] (the u of its step)")
+        plant = plant.controlled(law.controls)
+    hold = as_int("hold", hold, minimum=0)
     deferred = _may_compile(backend, sensor_fault, plant, observer)
     timepts, dt = check_timing(timepts, plant, observer, pid, deferred)
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; found {backend!r}")
     loop = _Loop.build(plant, observer, timepts, reference, fault, Fs, disturbance, noise,
-                       sensor_fault, sftc, feedback, initial_state, not deferred)
-    ctrl = PID(dt=dt, n_runs=loop.N, **pid_settings(pid))
+                       sensor_fault, sftc, law, initial_state, not deferred)
+    ctrl = start_controller(law, dt, loop.N, timepts)
     fast = backend != "numpy" and sensor_fault is None and fast_supported(plant, observer,
                                                                            ctrl)
     compiled = fast and _kernels.numba_available()
@@ -347,25 +367,26 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     y0 = None if z_exact else loop.measure(loop.X, 0)
     if deferred and not compiled:
         check_deferred(timepts, arrays=loop.given())
-    est = None if observer is None else _Estimator(observer, loop, threshold, residual,
-                                                     compiled)
+    est = None if observer is None else Estimator(observer, loop, threshold, residual,
+                                                     compiled, hold)
     Z = None if est is None or z_exact else est.start(observer_initial, y0)
     keep, rec = check_record(record)
-    out = _outputs(loop, est, keep, compiled)
+    out = outputs(loop, est, keep, compiled)
     if backend == "numba" and not fast:
-        raise ValueError("backend='numba' needs a single-input LinearPlant with at most one "
-                         "disturbance channel, a linear UnknownInputObserver, a PID with "
-                         "anti_windup='clamp' and no sensor_fault hook")
+        raise ValueError("backend='numba' needs a LinearPlant with at most one disturbance "
+                         "channel, a linear UnknownInputObserver on the controlled inputs, "
+                         "one PID or a list of PIDs with anti_windup='clamp' and no "
+                         "sensor_fault hook")
     if compiled:
         chk = run_compiled(plant, observer, est.Fo, est.threshold, residual, ctrl, loop.R,
                            loop.S, loop.Dist if loop.nd == 1 else np.zeros((1, loop.T)),
-                           loop.V, loop.X, Z, loop.sftc_mask, feedback, loop.Fs,
-                           loop.u_op, out, rec, noise is None, timepts)
+                           loop.V, loop.X, Z, loop.sftc_mask, law, loop.Fs,
+                           loop.u_op, hold, out, rec, noise is None, timepts)
         check_deferred(timepts, chk)
     else:
         if backend == "numba":
             _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
-        _run_numpy(loop, est, ctrl, Z, y0, out)
+        run_numpy(loop, est, ctrl, Z, y0, out)
     return _signals(timepts, loop.R, loop.S, out, keep)
 
 
@@ -386,7 +407,7 @@ class _Loop:
 
     @classmethod
     def build(cls, plant, observer, timepts, reference, fault, Fs, disturbance, noise,
-              sensor_fault, sftc, feedback, initial_state, finite):
+              sensor_fault, sftc, law, initial_state, finite):
         self = cls()
         self.plant, self.timepts, self.sensor_fault = plant, timepts, sensor_fault
         self.T, p = timepts.shape[0], int(plant.noutputs)
@@ -397,8 +418,15 @@ class _Loop:
         self.nd = nd = int(getattr(plant, "ndisturbances", 1))
         if nd == 0 and disturbance is not None:
             raise ValueError("disturbance given, but the plant has no disturbance input "
-                             "(give Dd, or a StateSpace with inputs beyond u[0])")
-        N = max(_runs(reference, None), _runs(fault, q), _runs(noise, p),
+                             "(give Dd, or a plant with inputs that no loop drives)")
+        exo = getattr(plant, "exogenous", ())
+        if disturbance is None and exo:
+            names = ", ".join(f"u[{i}]" for i in exo)
+            raise ValueError(
+                f"plant input{'s' if len(exo) > 1 else ''} {names} "
+                f"{'are' if len(exo) > 1 else 'is'} driven by no loop and not given: pass "
+                f"{'them' if len(exo) > 1 else 'it'} in disturbance= (zeros to mean zero)")
+        N = max(reference_runs(law, reference), _runs(fault, q), _runs(noise, p),
                 _runs(disturbance, None if nd == 1 else nd),
                 int(getattr(sensor_fault, "N", 1)))
         mask = _compensation_mask(sftc)
@@ -410,7 +438,8 @@ class _Loop:
             mask = np.broadcast_to(mask, (N,))
         self.sftc_mask = mask
         T = self.T
-        self.R = _batch("reference", reference, N, T, finite=finite)
+        self.R = batch_reference(law, reference, N, T,
+                                 lambda *a, **k: _batch(*a, finite=finite, **k))
         self.S = np.zeros((N, q, T)) if fault is None else \
             _batch("fault", fault, N, T, inner=q, finite=finite)
         if disturbance is None:
@@ -422,12 +451,7 @@ class _Loop:
         self.V = np.zeros((1, p, 1)) if noise is None else \
             _batch("noise", noise, N, T, inner=p, finite=finite)
         self._given = (fault is not None, disturbance is not None, noise is not None)
-        if (type(feedback) is not int and (isinstance(feedback, bool) or
-                                           not isinstance(feedback, numbers.Integral))) \
-                or not 0 <= feedback < p:
-            raise ValueError(f"feedback must be a measurement index in [0, {p}); "
-                             f"found {feedback!r}")
-        self.feedback = feedback
+        self.law = law
         self.X = _initial_states(initial_state, N, plant.nstates)
         self.timed = isinstance(plant, NonlinearPlant)
         self.feed = self.timed or (isinstance(plant, LinearPlant) and plant.feedthrough)
@@ -435,8 +459,14 @@ class _Loop:
             _check_no_algebraic_loop(plant, self.X, self.d_at(0), timepts[0], N)
         self.hook_state = sensor_fault.start() if sensor_fault is not None else None
         self.y_op = np.asarray(getattr(plant, "y_op", np.zeros(p)), float)
-        self.u_op = float(getattr(plant, "u_op", 0.0))
+        # the controlled inputs' operating point: a float for one, else (len(controls),)
+        u_op = getattr(plant, "u_op", 0.0)
+        self.u_op = u_op if type(u_op) is float else float(u_op) if np.ndim(u_op) == 0 \
+            else np.asarray(u_op, float)
+        exo_op = getattr(plant, "u_op_exogenous", None)
+        self.u_op_exo = np.zeros(len(exo)) if exo_op is None else np.asarray(exo_op, float)
         self.m_plant = int(getattr(plant, "ninputs", 1))
+        self.exo = exo
         return self
 
     def given(self):
@@ -475,135 +505,6 @@ class _Loop:
                              f"equivalent additive fault); found {s.shape} at step {k}")
         self.S[:, :, k] = s
         return y
-
-
-class _Estimator:
-    """The observer of the loop, its checks, its inputs and the switch (56)."""
-
-    def __init__(self, observer, loop, threshold, residual, compiled):
-        self.observer, self.loop = observer, loop
-        # an observer with its own operating point takes absolute signals and states
-        self.absolute = getattr(observer, "operating_point", None) is not None
-        self.Fo, self.nm, self.qo, self.m_obs, self.D_ext = _check_observer(
-            observer, loop.plant, loop.X, loop.p, loop.m_plant, self.absolute)
-        if threshold is None:
-            raise ValueError(
-                "threshold is required with an observer: the alarm level k of (56), in "
-                "the units of y. Choose it above the peak fault-free residual of your loop "
-                "(simulate with fault=None and your noise, then take a margin over "
-                "max |signals.residual|) and below the smallest fault to compensate")
-        if compiled:  # the compensator's checks (same messages); the kernel runs (56)
-            self.threshold = positive_scalar("threshold", threshold, allow_zero=True)
-            check_choice("residual", residual, ("fault", "paper"))
-            self.comp = None
-        else:
-            self.threshold = threshold
-            self.comp = SensorFaultCompensator(self.Fo, observer.plant_C,
-                                               threshold=threshold, residual=residual)
-
-    def u(self, u, k):
-        """The observer's known input: ``u - u_op`` (and the disturbance inputs)."""
-        loop = self.loop
-        u_op = 0.0 if self.absolute else loop.u_op
-        if self.m_obs == 1:
-            return (u - u_op)[:, None]
-        return np.hstack([(u - u_op)[:, None],
-                          np.reshape(loop.d_at(k), (loop.N, -1))[:, :self.m_obs - 1]])
-
-    def y(self, y, k):
-        """The observer's measurement: ``y - y_op`` less a known feedthrough."""
-        loop = self.loop
-        y_obs = y if self.absolute else y - loop.y_op
-        if self.D_ext is not None:
-            y_obs = y_obs - np.reshape(loop.d_at(k), (loop.N, -1))[:, :self.m_obs - 1] \
-                @ self.D_ext.T
-        return y_obs
-
-    def start(self, observer_initial, y_first):
-        """``batch_start`` from ``observer_initial`` (see :func:`simulate_closed_loop`)."""
-        loop, obs, nm, qo = self.loop, self.observer, self.nm, self.qo
-        N = loop.N
-        y0 = self.y(y_first, 0)
-        if isinstance(observer_initial, str):
-            if observer_initial == "exact":
-                xbar0 = np.zeros((N, nm + qo))
-                xbar0[:, :nm] = loop.X if self.absolute else _model_state(loop.plant,
-                                                                          loop.X, obs)
-            elif observer_initial == "zero":
-                xbar0 = y0 @ np.asarray(getattr(obs, "H", np.zeros((nm + qo, loop.p)))).T
-            else:
-                raise ValueError("observer_initial must be 'exact', 'zero' or an array; "
-                                 f"found {observer_initial!r}")
-        else:
-            want = nm + qo
-            try:
-                xbar0 = np.array(np.broadcast_to(np.asarray(observer_initial, float),
-                                                 (N, want)))
-            except (TypeError, ValueError):
-                raise ValueError(
-                    "observer_initial must be 'exact', 'zero' or the first estimate "
-                    f"[x; s] of shape ({want},) or ({N}, {want}); found "
-                    + describe(observer_initial)) from None
-            if not np.isfinite(xbar0).all():
-                raise ValueError("observer_initial must be finite; found non-finite values")
-        return obs.batch_start(N, xbar0, y0)
-
-
-def _run_numpy(loop, est, ctrl, Z, y_next, out):
-    """Steps 1-6 of the module docstring, one numpy operation per signal and step."""
-    plant, X, fb = loop.plant, loop.X, loop.feedback
-    for k in range(loop.T):
-        y = y_next
-        out["states"][:, :, k] = X
-        out["position"][:, k] = _position(plant, X)
-        out["measured"][:, :, k] = y
-        if est is not None:
-            y_obs = est.y(y, k)
-            xhat = est.observer.batch_correct(Z, y_obs)  # (19): xhat_k from y_k
-            r = est.comp.residual(y_obs, xhat)  # (55) or the fault-sensitive form
-            raw_alarm = est.comp.alarm(r)
-            alarm = raw_alarm & loop.sftc_mask
-            yc = y - alarm[:, None] * (xhat[:, est.nm:] @ est.Fo.T)  # (56)
-            out["xhat"][:, :, k] = xhat[:, :est.nm]
-            out["shat"][:, :, k] = xhat[:, est.nm:]
-            out["residual"][:, :, k] = r
-            out["alarm"][:, k] = raw_alarm
-        else:
-            yc = y
-        out["compensated"][:, :, k] = yc
-        out["feedback"][:, k] = yc[:, fb]
-        u = ctrl.step(loop.R[:, k], yc[:, fb])
-        out["control"][:, k] = u
-        if est is not None:
-            # the observer's model works in deviations from the operating point u_op
-            Z = est.observer.batch_advance(Z, xhat, y_obs, est.u(u, k))
-        X = loop.step(X, u, k)
-        if k + 1 < loop.T:
-            y_next = loop.measure(X, k + 1)
-
-
-def _outputs(loop, est, keep, compiled):
-    """The output arrays: for the compiled loop the recorded ones (it writes every entry)
-    and dummies for the others; for the numpy loop all of them."""
-    N, T, p, n = loop.N, loop.T, loop.p, loop.plant.nstates
-    nm, qo = (0, 0) if est is None else (est.nm, est.qo)
-    shapes = dict(position=(N, T), measured=(N, p, T), compensated=(N, p, T),
-                  feedback=(N, T), xhat=(N, nm, T), shat=(N, qo, T), residual=(N, p, T),
-                  alarm=(N, T), control=(N, T), states=(N, n, T))
-    if compiled:
-        out = dummies()
-        for name in keep:
-            out[name] = np.empty(shapes[name], bool if name == "alarm" else float)
-        return out
-    out = {}
-    for name, shape in shapes.items():
-        if name == "alarm":
-            out[name] = np.zeros(shape, bool)
-        elif name in ("xhat", "shat", "residual"):
-            out[name] = np.full(shape, np.nan)  # NaN without an observer
-        else:
-            out[name] = np.empty(shape)
-    return out
 
 
 def _check_hook(sensor_fault, fault):
@@ -669,11 +570,15 @@ def _initial_states(initial_state, N, n):
 
 
 def _check_no_algebraic_loop(plant, X, d0, t0, N):
-    y_a = plant.output(X, d0, t0, u=np.zeros(N))
-    y_b = plant.output(X, d0, t0, u=np.ones(N))
+    controls = getattr(plant, "controls", (0,))
+    shape = (N,) if len(controls) == 1 else (N, len(controls))
+    y_a = plant.output(X, d0, t0, u=np.zeros(shape))
+    y_b = plant.output(X, d0, t0, u=np.ones(shape))
     if not np.allclose(y_a, y_b, rtol=1e-12, atol=0):
-        raise ValueError("the plant's output function depends on u[0], the PID's input "
-                         "(an algebraic loop); found different outputs for u[0] = 0 and 1")
+        names = ", ".join(f"u[{i}]" for i in controls)
+        raise ValueError(f"the plant's output function depends on {names}, the "
+                         "controller's input (an algebraic loop); found different outputs "
+                         f"for {names} = 0 and 1")
 
 
 def _runs(value, inner):
@@ -689,44 +594,6 @@ def _runs(value, inner):
     if nd == 2 and (inner is None or np.shape(value)[0] != inner):
         return int(np.shape(value)[0])
     return 1
-
-
-def _model_state(plant, X, observer=None):
-    # an estimator on a plant model of its own (the nonlinear-plant Kalman filters)
-    # maps the plant's states into its coordinates itself
-    f = getattr(observer, "model_state", None) or getattr(plant, "model_state", None)
-    return X if f is None else f(X)
-
-
-def _position(plant, X):
-    f = getattr(plant, "position", None)
-    return X[:, 0] if f is None else f(X)
-
-
-def _check_observer(observer, plant, X, p, m_plant, absolute=False):
-    """Sizes of the observer against the plant; returns (Fs, n_model, q, m, D_ext)."""
-    Fo = np.asarray(observer.Fs, float)
-    if Fo.shape[0] != p:
-        raise ValueError(f"observer has {Fo.shape[0]} measurements (rows of observer.Fs); "
-                         f"the plant has {p} outputs")
-    nm, qo = np.shape(observer.plant_C)[1], Fo.shape[1]
-    n_model = X.shape[1] if absolute else np.shape(_model_state(plant, X, observer))[1]
-    if nm != n_model:
-        raise ValueError(f"observer was designed for a model with {nm} states; the plant "
-                         f"has {n_model} (model) states")
-    m_obs = int(getattr(observer, "ninputs", 1))
-    if m_obs not in (1, m_plant):
-        raise ValueError(f"observer has {m_obs} known inputs; expected 1 (u[0], the PID's) "
-                         f"or {m_plant} (all the plant's inputs)")
-    D = getattr(getattr(observer, "descriptor", None), "D", None)
-    D_ext = None
-    if D is not None and np.asarray(D).any():
-        D = np.asarray(D, float)
-        if np.any(D[:, 0] != 0):
-            raise ValueError("observer's model has a feedthrough D from u[0], the PID's "
-                             "input (an algebraic loop through the controller)")
-        D_ext = D[:, 1:]
-    return Fo, nm, qo, m_obs, D_ext
 
 
 def _signals(timepts, R, S, out, keep):

@@ -350,9 +350,13 @@ def test_observer_shape_mismatches_refused(motor):
     P2in = ct.ss(P.A, np.hstack([P.B, P.B, P.B]), P.C, 0, dt=1e-3)
     obs2 = sftc.design_uio(ct.ss(P.A, np.hstack([P.B, P.B]), P.C, 0, dt=1e-3), Fs=[[1], [0]],
                            region=sftc.Disk(0.5, 0.45))
-    with pytest.raises(ValueError, match="observer has 2 known inputs; expected 1 .* or 3"):
+    with pytest.raises(ValueError, match=r"plant inputs u\[1\], u\[2\] are driven by no loop "
+                                         r"and not given: pass them in disturbance="):
         simulate_closed_loop(P2in, obs2, MOTOR_GAINS, timepts=t, reference=1.0,
                              threshold=0.02)
+    with pytest.raises(ValueError, match="observer has 2 known inputs; expected 1 .* or 3"):
+        simulate_closed_loop(P2in, obs2, MOTOR_GAINS, timepts=t, reference=1.0,
+                             threshold=0.02, disturbance=np.zeros((2, t.size)))
 
 
 def test_threshold_required_and_explained(motor):

@@ -16,6 +16,7 @@ and passes through any object implementing :class:`BatchPlant` (the physical act
 """
 
 import numbers
+import copy
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -207,13 +208,56 @@ class LinearPlant(_StatePlant):
                 f"through the PID); found D[:, 0] nonzero in output(s) {rows}")
         self.Dd = np.zeros((n, 0)) if Dd is None else as_matrix("Dd", Dd, (n, None))
         self.nstates, self.noutputs, self.ninputs = n, p, m
-        self.ndisturbances = (m - 1) + self.Dd.shape[1]
-        self._W = np.hstack([self.B[:, 1:], self.Dd])           # n x ndisturbances
-        self._Dy = np.hstack([self.D[:, 1:], np.zeros((p, self.Dd.shape[1]))])
-        self.feedthrough = bool(np.any(self._Dy != 0))
         self._set_position(position)
         self.y_op = np.zeros(p)
-        self.u_op = 0.0
+        self._split((0,))
+
+    def _split(self, controls):
+        """Inputs ``controls`` driven by the controller, the others (then Dd) exogenous."""
+        m, p = self.ninputs, self.noutputs
+        self.controls = controls
+        self.exogenous = exo = tuple(i for i in range(m) if i not in controls)
+        self.ndisturbances = len(exo) + self.Dd.shape[1]
+        self._Bu = self.B[:, list(controls)]                      # n x len(controls)
+        self._W = np.hstack([self.B[:, list(exo)], self.Dd])      # n x ndisturbances
+        self._Dy = np.hstack([self.D[:, list(exo)], np.zeros((p, self.Dd.shape[1]))])
+        self.feedthrough = bool(np.any(self._Dy != 0))
+        self.u_op = 0.0 if len(controls) == 1 else np.zeros(len(controls))
+        self.u_op_exogenous = np.zeros(len(exo))
+
+    def controlled(self, inputs):
+        """This plant with the inputs ``inputs`` driven by the controller (in that
+        order: the columns of ``u`` in :meth:`step`) and the others exogenous.
+
+        The exogenous signal ``d`` of :meth:`step` is then the remaining inputs in
+        input order, then the columns of ``Dd``. Returns ``self`` for ``inputs = (0,)``
+        (the default), else a new plant sharing the matrices.
+
+        Raises
+        ------
+        ValueError
+            If an input in ``inputs`` has a feedthrough D (an algebraic loop through
+            the controller).
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np
+        >>> plant = LinearPlant(ct.ss([[0.5]], [[1.0, 2.0]], [[1.0]], 0, dt=1.0))
+        >>> two = plant.controlled((1, 0))
+        >>> two.ndisturbances, two.step(np.zeros((1, 1)), np.array([[1.0, 0.0]]), None)
+        (0, array([[2.]]))
+        """
+        inputs = tuple(int(i) for i in inputs)
+        if inputs == self.controls:
+            return self
+        bad = [i for i in inputs if np.any(self.D[:, i] != 0)]
+        if bad:
+            raise ValueError(
+                "the plant must have D = 0 from its controlled inputs (no algebraic loop "
+                f"through the controller); found D[:, {bad[0]}] nonzero")
+        view = copy.copy(self)
+        view._split(inputs)
+        return view
 
     def _d(self, d, N):
         nd = self.ndisturbances
@@ -223,10 +267,13 @@ class LinearPlant(_StatePlant):
         return d.reshape(N, 1) if d.ndim == 1 else d.reshape(N, nd)
 
     def step(self, x, u, d):
-        """Next states of a batch: ``x @ A.T + u B[:, 0] + d W.T`` (``W = [B[:, 1:], Dd]``).
+        """Next states of a batch: ``x @ A.T + u B_u.T + d W.T`` (``B_u``: the columns
+        of B of the controlled inputs, ``B[:, 0]`` by default; ``W``: the other columns,
+        then ``Dd``).
 
-        ``x``: (N, n); ``u``: (N,); ``d``: (N,) or (N, ndisturbances) (ignored when the
-        plant has no disturbance input).
+        ``x``: (N, n); ``u``: (N,) for one controlled input, or (N, len(controls));
+        ``d``: (N,) or (N, ndisturbances) (ignored when the plant has no disturbance
+        input).
 
         Examples
         --------
@@ -236,7 +283,7 @@ class LinearPlant(_StatePlant):
         >>> plant.step(np.ones((1, 2)), np.array([1.0]), np.zeros(1))
         array([[1.5, 1. ]])
         """
-        out = x @ self.A.T + u[:, None] * self.B[:, 0]
+        out = x @ self.A.T + (u[:, None] * self._Bu[:, 0] if u.ndim == 1 else u @ self._Bu.T)
         d = self._d(d, x.shape[0])
         if d is None:
             return out
@@ -316,7 +363,6 @@ class NonlinearPlant(_StatePlant):
                              "found 0 inputs")
         self.sys = sys
         self.nstates, self.noutputs, self.ninputs = sys.nstates, sys.noutputs, sys.ninputs
-        self.ndisturbances = sys.ninputs - 1
         self.params = dict(sys.params if params is None else params)
         if vectorized not in (None, True, False):
             raise ValueError(f"vectorized must be None, True or False; found {vectorized!r}")
@@ -325,7 +371,39 @@ class NonlinearPlant(_StatePlant):
         self.operating_point = op = as_operating_point(
             operating_point, self.nstates, self.ninputs, self.noutputs, "sys")
         self.y_op = np.zeros(self.noutputs) if op is None else op.y
-        self.u_op = 0.0 if op is None else float(op.u[0])
+        self._split((0,))
+
+    def _split(self, controls):
+        """Inputs ``controls`` driven by the controller, the others exogenous."""
+        op = self.operating_point
+        self.controls = controls
+        self.exogenous = exo = tuple(i for i in range(self.ninputs) if i not in controls)
+        self.ndisturbances = len(exo)
+        u_op = np.zeros(self.ninputs) if op is None else np.asarray(op.u, float)
+        self.u_op = float(u_op[controls[0]]) if len(controls) == 1 else u_op[list(controls)]
+        self.u_op_exogenous = u_op[list(exo)]
+
+    def controlled(self, inputs):
+        """This plant with the inputs ``inputs`` driven by the controller (in that
+        order: the columns of ``u`` in :meth:`step`) and the others, in input order,
+        the exogenous ``d``. Returns ``self`` for ``inputs = (0,)`` (the default), else
+        a new plant on the same system.
+
+        Examples
+        --------
+        >>> import control as ct, numpy as np
+        >>> sys = ct.nlsys(lambda t, x, u, p: x + u[0] - u[1], None, states=1, inputs=2,
+        ...                outputs=1, dt=1.0)
+        >>> NonlinearPlant(sys).controlled((1,)).step(np.zeros((1, 1)), np.array([2.0]),
+        ...                                           np.array([5.0]))
+        array([[3.]])
+        """
+        inputs = tuple(int(i) for i in inputs)
+        if inputs == self.controls:
+            return self
+        view = copy.copy(self)
+        view._split(inputs)
+        return view
 
     def model_state(self, x):
         """States in the observer's model coordinates: ``x - x_op`` (``x`` without an
@@ -346,10 +424,15 @@ class NonlinearPlant(_StatePlant):
 
     def _inputs(self, u, d, N):
         U = np.empty((self.ninputs, N))
-        U[0] = u
-        if self.ndisturbances:
-            U[1:] = np.zeros((self.ndisturbances, N)) if d is None else \
-                np.asarray(d, float).reshape(N, self.ndisturbances).T
+        u = np.asarray(u, float)
+        if u.ndim <= 1:
+            U[self.controls[0]] = u
+        else:
+            U[list(self.controls)] = u.T
+        nd = self.ndisturbances
+        if nd:
+            U[list(self.exogenous)] = np.zeros((nd, N)) if d is None else \
+                np.asarray(d, float).reshape(N, nd).T
         return U
 
     @property
@@ -367,31 +450,7 @@ class NonlinearPlant(_StatePlant):
         return self._vec["update"]
 
     def _call(self, role, fcn, width, t, x, U):
-        N = x.shape[0]
-        vec = self._vec[role]
-        loop = None
-        if vec is not True:
-            loop = np.empty((N, width))
-            for i in range(N):
-                loop[i] = np.reshape(fcn(t, x[i], U[:, i], self.params), width)
-            if vec is False or N == 1:
-                return loop
-        try:
-            with np.errstate(all="ignore"):
-                out = np.asarray(fcn(t, x.T, U, self.params), float)
-            batch = np.reshape(out, (width, N)).T if out.size == width * N else None
-        except Exception:
-            if vec:
-                raise
-            batch = None
-        if vec is None:
-            ok = batch is not None and np.allclose(batch, loop, rtol=1e-12, atol=0)
-            self._vec[role] = bool(ok)
-            return batch if ok else loop
-        if batch is None:
-            raise ValueError(f"vectorized=True: {fcn.__name__} returned shape {out.shape} "
-                             f"for {N} runs; expected ({width}, {N})")
-        return batch
+        return batch_call(self._vec, role, fcn, width, t, x, U, self.params)
 
     def step(self, x, u, d, t=0.0):
         """Next states (N, n): the update function at time ``t`` for every run.
@@ -408,7 +467,8 @@ class NonlinearPlant(_StatePlant):
         return self._call("update", self.sys.updfcn, self.nstates, t, x, self._inputs(u, d, N))
 
     def output(self, x, d=None, t=0.0, u=None):
-        """Measurements (N, p) at time ``t`` (``u[0]`` taken as 0 unless given).
+        """Measurements (N, p) at time ``t`` (the controlled inputs taken as 0 unless
+        given).
 
         Examples
         --------
@@ -419,10 +479,44 @@ class NonlinearPlant(_StatePlant):
         array([[9.]])
         """
         N = x.shape[0]
-        U = self._inputs(np.zeros(N) if u is None else u, d, N)
+        U = self._inputs(np.zeros((N, len(self.controls))) if u is None else u, d, N)
         if self.sys.outfcn is None:
             return np.array(x, float)
         return self._call("output", self.sys.outfcn, self.noutputs, t, x, U)
+
+
+def batch_call(vec, role, fcn, width, t, x, U, params):
+    """``fcn(t, x, u, params)`` of a python-control system for N runs, shape (N, width).
+
+    ``vec[role]``: True calls ``fcn`` once on states (n, N) and inputs (m, N); False once
+    per run; None (not known yet) tries the batched call and keeps it (sets
+    ``vec[role]``) where it gives the per-run results to 1e-12 relative.
+    """
+    N = x.shape[0]
+    v = vec[role]
+    loop = None
+    if v is not True:
+        loop = np.empty((N, width))
+        for i in range(N):
+            loop[i] = np.reshape(fcn(t, x[i], U[:, i], params), width)
+        if v is False or N == 1:
+            return loop
+    try:
+        with np.errstate(all="ignore"):
+            out = np.asarray(fcn(t, x.T, U, params), float)
+        batch = np.reshape(out, (width, N)).T if out.size == width * N else None
+    except Exception:
+        if v:
+            raise
+        batch = None
+    if v is None:
+        ok = batch is not None and np.allclose(batch, loop, rtol=1e-12, atol=0)
+        vec[role] = bool(ok)
+        return batch if ok else loop
+    if batch is None:
+        raise ValueError(f"vectorized=True: {fcn.__name__} returned shape {out.shape} "
+                         f"for {N} runs; expected ({width}, {N})")
+    return batch
 
 
 def as_plant(plant, Dd=None):
