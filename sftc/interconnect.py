@@ -6,7 +6,8 @@ connects plant, faulty sensors, observer, compensator and PID by name alone:
 =====================  ==========================================================
 signal                 produced by -> read by
 =====================  ==========================================================
-``u[i]``               PID (``u[0]``) and the outside (``u[1:]``) -> plant, observer
+``u[i]``               controller (``u[0]`` for one PID; ``control_inputs``) and
+                       the outside (the others) -> plant, observer
 ``s[j]``               the outside (the sensor fault) -> :func:`with_sensor_faults`
 ``y[k]``               :func:`with_sensor_faults` (measurement ``C x + D u + Fs s``)
                        -> observer, compensator
@@ -15,7 +16,8 @@ signal                 produced by -> read by
 ``shat[j]``            -> compensator
 ``yhat[k]``, ``r[k]``  observer (output estimate, residual)
 ``yc[k]``, ``alarm``   :meth:`sftc.SensorFaultCompensator.to_iosystem` (56) -> PID
-``y_r``                the outside (reference) -> :meth:`sftc.PID.to_iosystem`
+``y_r``, ``y_r[i]``    the outside (reference; one per loop for several) -> the
+                       controller (:meth:`sftc.PID.to_iosystem`)
 =====================  ==========================================================
 
 :func:`ftc_interconnect` assembles them into one ``control.InterconnectedSystem`` with
@@ -110,22 +112,28 @@ def with_sensor_faults(plant, Fs, *, Dd=None, name="plant"):
 
 
 def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="fault",
-                     feedback=0, Dd=None, sftc=True, name="ftc"):
+                     feedback=None, Dd=None, sftc=True, name="ftc", control_inputs=None,
+                     hold=0):
     """The whole fault-tolerant loop as one ``control.InterconnectedSystem``.
 
     Plant with faulty sensors (:func:`with_sensor_faults`), observer (19), residual and
-    compensation (56), PID on ``yc[feedback]``: the loop of
+    compensation (56), the controller on ``yc[feedback]``: the loop of
     :func:`sftc.simulate_closed_loop`, connected by signal name.
 
     Parameters
     ----------
     plant : control.StateSpace or control.NonlinearIOSystem
-        Discrete-time plant; the PID drives ``u[0]``, further inputs ``u[1:]`` are
-        inputs of the loop.
+        Discrete-time plant; the controller drives the inputs ``control_inputs``
+        (default ``u[0]`` for one PID); the other inputs are inputs of the loop.
     observer : UnknownInputObserver or LipschitzUIO
-        Designed for this plant (same dt, measurements and states; no feedthrough D).
-    pid : dict or PID
-        Gains (a :class:`~sftc.PID` is built at the plant's dt) or a PID.
+        Designed for this plant (same dt, measurements and states; no feedthrough D),
+        on the controlled inputs (in ``control_inputs`` order) or on all the plant's.
+    pid : dict, PID, list of them, or control.StateSpace / NonlinearIOSystem
+        One PID (gains, built at the plant's dt, or a :class:`~sftc.PID`), a list of
+        PIDs (loop i: reference ``y_r[i]``, measurement ``yc[feedback[i]]``, output
+        ``u[control_inputs[i]]``), or a discrete controller whose inputs are the
+        references then ``yc[feedback[j]]`` and whose outputs are the controlled inputs
+        (see :func:`sftc.simulate_closed_loop`).
     Fs : array_like, optional
         How the (true) fault enters the measurement (default the observer's).
     threshold : float
@@ -133,22 +141,30 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
         :func:`sftc.simulate_closed_loop`).
     residual : {"fault", "paper"}
         Residual driving the switch, also the loop's output ``r[k]``.
-    feedback : int
-        Measurement fed back to the PID.
+    feedback : int or list of int, optional
+        Measurement fed back to the PID (default 0), one per PID of a list (default
+        ``range(len(pid))``), or the measurements a controller reads (default all).
     Dd : array_like, optional
         Disturbance matrix of a ``StateSpace`` plant (loop inputs ``d[i]``).
     sftc : bool
         Compensation on (True) or off (alarm and residual still computed).
     name : str
+    control_inputs : int or list of int, optional
+        The plant inputs the controller drives (as in
+        :func:`sftc.simulate_closed_loop`).
+    hold : int
+        Samples that compensation stays on after the last alarm (default 0).
 
     Returns
     -------
     control.InterconnectedSystem
-        Inputs ``y_r``, ``s[j]``, then ``u[1:]`` and ``d[i]`` where the plant has
+        Inputs ``y_r`` (one PID) or ``y_r[i]`` (several loops, a controller), ``s[j]``,
+        then the plant inputs no loop drives ``u[i]`` and ``d[i]`` where the plant has
         them; outputs ``y[k]``, ``ytrue[k]``, ``yc[k]``, ``xhat[i]``, ``shat[j]``,
-        ``r[k]``, ``alarm``, ``u[0]``; states: the plant's, the observer's ``z[i]``, the
-        PID's. The observer starts at ``z_0 = xbar_0 - H y_0``; all zero for a loop at
-        rest without fault.
+        ``r[k]``, ``alarm``, then the controlled inputs ``u[i]``; states: the plant's,
+        the observer's ``z[i]``, the compensator's ``hold_left`` (with ``hold > 0``),
+        the controller's. The observer starts at ``z_0 = xbar_0 - H y_0``; all zero for
+        a loop at rest without fault.
 
     Raises
     ------
@@ -180,10 +196,10 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
     """
     import control as ct
 
+    from ._controllers import controller_law
+    from ._loop import check_timing
     from .detection import SensorFaultCompensator
     from .observer import UnknownInputObserver
-    from .pid import PID
-    from ._loop import check_timing, pid_settings
 
     if not isinstance(observer, UnknownInputObserver):
         raise TypeError("observer must be an sftc.UnknownInputObserver or sftc.LipschitzUIO; "
@@ -203,34 +219,57 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
     if observer.nplant != n:
         raise ValueError(f"observer was designed for a model with {observer.nplant} states; "
                          f"the plant has {n}")
-    if observer.ncontrols not in (1, m):
-        raise ValueError(f"observer has {observer.ncontrols} known inputs; expected 1 (u[0], "
-                         f"the PID's) or {m} (all the plant's inputs)")
+    law = controller_law(pid, feedback, control_inputs, m, p)
+    nc = len(law.controls)
+    if observer.ncontrols not in (nc, m):
+        raise ValueError(f"observer has {observer.ncontrols} known inputs; expected {nc} "
+                         f"({', '.join(law.labels()[1])}, the controller's) or {m} (all the "
+                         "plant's inputs)")
     if np.any(observer.descriptor.D != 0):
         raise ValueError("observer's model has a feedthrough D; ftc_interconnect needs D = 0 "
-                         "(use sftc.simulate_closed_loop, which handles D from u[1:])")
-    if isinstance(feedback, bool) or not isinstance(feedback, (int, np.integer)) \
-            or not 0 <= feedback < p:
-        raise ValueError(f"feedback must be a measurement index in [0, {p}); found "
-                         f"{feedback!r}")
-    ctrl = pid if isinstance(pid, PID) else PID(dt=1.0 if dt is True else float(dt),
-                                                **pid_settings(pid))
+                         "(use sftc.simulate_closed_loop, which handles D from the inputs no "
+                         "loop drives)")
+    uio = observer.to_iosystem(name="uio", residual=residual)
+    if observer.ncontrols != m:  # designed on the controlled inputs, in the loop's order
+        uio.set_inputs([f"y[{k}]" for k in range(p)] + law.labels()[1])
     blocks = [
-        with_sensor_faults(plant, Fs, Dd=Dd, name="plant"),
-        observer.to_iosystem(name="uio", residual=residual),
+        with_sensor_faults(plant, Fs, Dd=Dd, name="plant"), uio,
         SensorFaultCompensator(observer.Fs, observer.plant_C, threshold=threshold,
-                               residual=residual, enabled=sftc).to_iosystem(
+                               residual=residual, enabled=sftc, hold=hold).to_iosystem(
                                    "compensator", dt=dt),
-        ctrl.to_iosystem("pid", feedback=int(feedback)),
-    ]
+    ] + _controller_blocks(law, pid, 1.0 if dt is True else float(dt))
     nd = 0 if Dd is None else Dd.shape[1]
-    inputs = (["y_r"] + [f"s[{j}]" for j in range(q)] + [f"u[{i}]" for i in range(1, m)]
+    refs, controlled = law.labels()
+    inputs = (refs + [f"s[{j}]" for j in range(q)]
+              + [f"u[{i}]" for i in range(m) if i not in law.controls]
               + [f"d[{i}]" for i in range(nd)])
     nx = observer.nplant
     outputs = ([f"y[{k}]" for k in range(p)] + [f"ytrue[{k}]" for k in range(p)]
                + [f"yc[{k}]" for k in range(p)] + [f"xhat[{i}]" for i in range(nx)]
                + [f"shat[{j}]" for j in range(observer.nfaults)]
-               + [f"r[{k}]" for k in range(p)] + ["alarm", "u[0]"])
+               + [f"r[{k}]" for k in range(p)] + ["alarm"] + controlled)
     ignore = [f"uio.yhat[{k}]" for k in range(p)]
     return ct.interconnect(blocks, inputs=inputs, outputs=outputs, name=name,
                            ignore_outputs=ignore)
+
+
+def _controller_blocks(law, pid, dt):
+    """The controller of ``law`` as I/O systems named by the sftc convention: one per
+    PID (``pid`` for one, ``pid0``, ``pid1``, ... for a list), or the system relabelled
+    (``controller``)."""
+    from .pid import PID
+
+    refs, controlled = law.labels()
+    if law.kind == "system":
+        K = law.system.copy(name="controller")
+        K.set_inputs(refs + [f"yc[{k}]" for k in law.feedback])
+        K.set_outputs(controlled)
+        return [K]
+    given = [pid] if law.kind == "pid" else list(pid)
+    blocks = []
+    for i, (c, settings) in enumerate(zip(given, law.settings)):
+        ctrl = c if isinstance(c, PID) else PID(dt=dt, **settings)
+        blocks.append(ctrl.to_iosystem("pid" if law.kind == "pid" else f"pid{i}",
+                                       inputs=(refs[i], f"yc[{law.feedback[i]}]"),
+                                       outputs=controlled[i]))
+    return blocks

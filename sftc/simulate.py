@@ -1,4 +1,4 @@
-"""Closed-loop simulation: plant + sensor fault + observer + compensation (56) + PID.
+"""Closed-loop simulation: plant + sensor fault + observer + compensation (56) + control.
 
 Everything is vectorised across N runs from the start: every signal is an array with a
 leading run axis, and one call simulates N scenarios (different seeds, faults,
@@ -9,19 +9,50 @@ and time step. Per time step k:
    ``y_k = fault_k(h(x_k) + v_k)`` through the ``sensor_fault`` hook;
 2. the observer gives ``xhat_k = z_k + H (y_k - y_op)`` (19);
 3. the residual ``r_k`` and alarm ``|r_k| > k`` (55)/(56);
-4. ``y_c,k = y_k - F_s shat_k`` while the alarm is on and compensation is enabled (56);
-5. ``u_k = PID(y_r,k, y_c,k[feedback])``;
+4. ``y_c,k = y_k - F_s shat_k`` while the alarm is on (or was, less than ``hold``
+   samples ago) and compensation is enabled (56);
+5. ``u_k = K(y_r,k, y_c,k[feedback])``, the controller;
 6. ``z_{k+1} = F z_k + Sigma B u_k + L (y_k - y_op)`` and ``x_{k+1} = f(x_k, u_k, d_k)``.
+
+Controllers
+-----------
+``pid`` is one PID (gains or a :class:`sftc.PID`), a list of PIDs, or a discrete
+python-control ``StateSpace`` / ``NonlinearIOSystem`` (MIMO LQG, a decoupler, MPC as
+an I/O system):
+
+=====================  ================================  ===========================
+``pid``                reads                             drives
+=====================  ================================  ===========================
+one PID                ``reference`` (T,) or (N, T),     ``u[control_inputs]``
+                       ``yc[feedback]``                  (default ``u[0]``)
+list of L PIDs         loop i: row i of ``reference``    loop i: ``u[control_inputs
+                       (L, T) or (N, L, T),              [i]]`` (default ``u[i]``)
+                       ``yc[feedback[i]]`` (default i)
+controller system      inputs: the references (rows of   its outputs, in order:
+                       ``reference``), then              ``u[control_inputs]``
+                       ``yc[feedback]`` (default all)    (default ``u[0:noutputs]``)
+=====================  ================================  ===========================
+
+With several loops (a list or a system) a 2-D ``reference`` is always (loops, T), never
+(runs, T), and ``reference``, ``feedback`` and ``control`` of the result have a loop
+axis. A controller system starts at the zero state and is stepped for all runs at once
+(its update and output functions batched where they accept 2-D arrays, as for a
+:class:`NonlinearPlant`). The compiled loop covers one PID and the list of PIDs; a
+controller system runs in the numpy loop.
 
 Plants
 ------
 :func:`simulate_closed_loop` takes a discrete-time ``control.StateSpace``, a
 discrete-time ``control.NonlinearIOSystem`` or any object implementing the batched plant
-protocol :class:`BatchPlant` (:mod:`sftc.plants.base`: the PID drives ``u[0]``, the other
-inputs are the ``disturbance``).
+protocol :class:`BatchPlant` (:mod:`sftc.plants.base`; a ``BatchPlant`` has one
+controlled input, the ``u`` of its ``step``). Every plant input is either driven by the
+controller or given: the inputs not in ``control_inputs`` are exogenous, and
+``disturbance`` gives them (in plant-input order, then the columns of ``Dd``, which are
+zero when not given). An exogenous input that is not given is refused, naming it: pass
+zeros to mean zero.
 
-The simulator refuses continuous-time plants and observers, sampling times that differ
-between plant, observer, PID and ``timepts``, and observers whose sizes do not match the
+The simulator refuses continuous-time plants, observers and controllers, sampling times
+that differ between them and ``timepts``, and observers whose sizes do not match the
 plant (measurements, model states, inputs).
 
 Sensor faults
@@ -144,6 +175,13 @@ def _batch(name, value, N, T, inner=None, finite=True):
 class ClosedLoopSignals:
     """Arrays of one batch simulation, each with a leading run axis (N, ..., T).
 
+    ``reference``, ``feedback`` and ``control`` are (N, T) for one PID and (N, loops,
+    T) for a list of PIDs or a controller (the rows: the references, the fed-back
+    compensated measurements, the plant inputs ``control_inputs`` in their order);
+    ``states`` holds the plant's own states (N, n, T); ``alarm`` the raw alarm of (56);
+    ``compensating`` (N, T) where compensation was applied (the alarm, held ``hold``
+    samples, and compensation enabled for the run).
+
     Examples
     --------
     >>> import control as ct, numpy as np
@@ -172,6 +210,7 @@ class ClosedLoopSignals:
     fault: np.ndarray
     states: np.ndarray
     compensating: np.ndarray = None
+    control_inputs: tuple = (0,)
 
     def to_response(self, run=0):
         """One run as a ``control.TimeResponseData`` with labelled outputs (all signals
@@ -203,15 +242,18 @@ class ClosedLoopSignals:
 
         p = self.measured.shape[1]
         nx, q = self.xhat.shape[1], self.shat.shape[1]
+        ref, u = self.reference[run], self.control[run]
+        several = u.ndim == 2  # a loop axis: several loops or a controller
         outputs = np.vstack([
-            self.reference[run][None], self.position[run][None], self.measured[run],
+            ref if several else ref[None], self.position[run][None], self.measured[run],
             self.compensated[run], self.xhat[run], self.shat[run], self.residual[run],
-            self.alarm[run][None].astype(float), self.control[run][None],
+            self.alarm[run][None].astype(float), u if several else u[None],
         ])
-        labels = (["y_r", "x_true"] + [f"y[{k}]" for k in range(p)]
+        refs = [f"y_r[{i}]" for i in range(ref.shape[0])] if several else ["y_r"]
+        labels = (refs + ["x_true"] + [f"y[{k}]" for k in range(p)]
                   + [f"yc[{k}]" for k in range(p)] + [f"xhat[{i}]" for i in range(nx)]
                   + [f"shat[{j}]" for j in range(q)] + [f"r[{k}]" for k in range(p)]
-                  + ["alarm", "u[0]"])
+                  + ["alarm"] + [f"u[{i}]" for i in self.control_inputs])
         return ct.TimeResponseData(
             self.timepts, outputs, self.states[run], self.fault[run], output_labels=labels,
             state_labels=[f"x[{i}]" for i in range(self.states.shape[1])],
@@ -229,23 +271,28 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     Parameters
     ----------
     plant : control.StateSpace, control.NonlinearIOSystem or BatchPlant
-        Discrete-time plant (see the module docstring): the PID drives its input
-        ``u[0]``; its other inputs are the ``disturbance``.
+        Discrete-time plant (see the module docstring): the controller drives its
+        inputs ``control_inputs``; its other inputs are given in ``disturbance``.
     observer : UnknownInputObserver, LipschitzUIO, object or None
         :class:`sftc.UnknownInputObserver`, :class:`sftc.LipschitzUIO` or any object
         with ``Fs``, ``plant_C`` and the batch interface ``batch_start``,
         ``batch_correct``, ``batch_advance`` (the EKF/UKF baselines); None runs the
-        loop without estimator (no compensation). An observer designed with one input
-        gets ``u[0] - u_op``; one designed on all the plant's inputs also gets the
-        disturbance inputs.
-    pid : dict or PID
-        Gains ``dict(Kp=, Ki=, Kd=, output_limits=None, ...)`` (any keyword of
-        :class:`sftc.PID` but ``dt`` and ``n_runs``), or a :class:`~sftc.PID` whose
-        settings (not its state) are used; its ``dt`` must match.
+        loop without estimator (no compensation). An observer designed on the
+        controlled inputs gets ``u - u_op`` of those (in ``control_inputs`` order); one
+        designed on all the plant's inputs also gets the exogenous ones.
+    pid : dict, PID, list of them, or control.StateSpace / NonlinearIOSystem
+        One PID: gains ``dict(Kp=, Ki=, Kd=, output_limits=None, ...)`` (any keyword
+        of :class:`sftc.PID` but ``dt`` and ``n_runs``) or a :class:`~sftc.PID` whose
+        settings (not its state) are used; a list of them, one per loop; or a discrete
+        controller, inputs the references then the compensated measurements, outputs
+        the controlled inputs (module docstring, "Controllers"). Every ``dt`` must
+        match.
     timepts : array_like, shape (T,)
         Uniform sample times; their spacing must equal the ``dt`` of the plant, the
         observer and the PID (where they have one).
-    reference : array_like, shape (T,) or (N, T)
+    reference : array_like
+        One PID: (T,) or (N, T); several loops or a controller: (loops, T) or
+        (N, loops, T), a 2-D array always read as (loops, T).
     fault : array_like, optional
         Additive sensor fault s entering as ``Fs s``: shape (T,), (q, T), (N, T) or
         (N, q, T) (default zero).
@@ -253,8 +300,8 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         How the fault enters the measurement (the true one; default the observer's).
     disturbance : array_like, optional
         Disturbance d of the plant: (T,) or (N, T) for one channel, (nd, T) or
-        (N, nd, T) for nd channels (a ``StateSpace``'s inputs ``u[1:]`` then the
-        columns of ``Dd``).
+        (N, nd, T) for nd channels (the plant inputs not in ``control_inputs``, in
+        input order, then the columns of ``Dd``); required when such inputs exist.
     noise : array_like, optional
         Measurement noise, shape (N, p, T) or broadcastable.
     sensor_fault : SensorFaultHook, optional
@@ -272,8 +319,10 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         and below the smallest fault that must be compensated.
     residual : {"fault", "paper"}
         Residual driving the switch (:mod:`sftc.detection`).
-    feedback : int
-        Index of the measurement fed to the PID.
+    feedback : int or list of int, optional
+        The measurement fed to one PID (default 0); one per PID of a list (default
+        ``range(len(pid))``); the measurements a controller reads after its references
+        (default all).
     initial_state : array_like, optional
         Plant initial state, (n,) or (N, n).
     observer_initial : {"exact", "zero"} or array_like
@@ -289,15 +338,22 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     record : sequence of str, optional
         Signals to keep (default all): names of the :class:`ClosedLoopSignals`
         arrays ``position``, ``measured``, ``compensated``, ``feedback``, ``xhat``,
-        ``shat``, ``residual``, ``alarm``, ``control``, ``states``; the others are None.
-        Large campaigns record only what their metrics need.
+        ``shat``, ``residual``, ``alarm``, ``control``, ``states``, ``compensating``;
+        the others are None. Large campaigns record only what their metrics need.
     backend : {"auto", "numba", "numpy"}
         ``"auto"`` uses the compiled loop (``sftc._kernels``, the ``fast`` extra)
-        when numba is installed and the case is supported (a single-input
-        :class:`LinearPlant` with at most one disturbance channel, a linear
-        :class:`~sftc.UnknownInputObserver`, PID with clamping anti-windup, no
-        ``sensor_fault`` hook), and the numpy loop otherwise; both give the same
-        numbers to rounding.
+        when numba is installed and the case is supported (a :class:`LinearPlant`
+        with at most one disturbance channel, a linear
+        :class:`~sftc.UnknownInputObserver` on the controlled inputs, one PID or a
+        list of PIDs with clamping anti-windup, no ``sensor_fault`` hook), and the
+        numpy loop otherwise; both give the same numbers to rounding.
+    control_inputs : int or list of int, optional
+        The plant inputs the controller drives, in its output order (default ``[0]``
+        for one PID, ``range(len(pid))`` for a list, ``range(noutputs)`` for a
+        controller); distinct.
+    hold : int
+        Samples that compensation stays on after the last alarm
+        (:meth:`SensorFaultCompensator.switch`; default 0, the switch of (56)).
 
     Returns
     -------
@@ -307,9 +363,11 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     Raises
     ------
     ValueError
-        For a continuous-time plant or observer, sampling times that differ, an
-        observer whose sizes do not fit the plant, a missing threshold, or signals of
-        the wrong shape.
+        For a continuous-time plant, observer or controller, sampling times that
+        differ, an observer or controller whose sizes do not fit the plant, more PIDs
+        than plant inputs, ``feedback`` or ``control_inputs`` out of range (or the
+        latter repeated), ``hold < 0``, a plant input that nothing drives nor gives, a
+        missing threshold, or signals of the wrong shape.
     TypeError
         For a plant that is neither a python-control system nor a :class:`BatchPlant`.
 
@@ -387,7 +445,7 @@ def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, 
         if backend == "numba":
             _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
         run_numpy(loop, est, ctrl, Z, y0, out)
-    return _signals(timepts, loop.R, loop.S, out, keep)
+    return _signals(timepts, loop.R, loop.S, out, keep, law.controls)
 
 
 def _may_compile(backend, sensor_fault, plant, observer):
@@ -596,8 +654,8 @@ def _runs(value, inner):
     return 1
 
 
-def _signals(timepts, R, S, out, keep):
-    return ClosedLoopSignals(timepts=timepts, reference=R, fault=S,
+def _signals(timepts, R, S, out, keep, controls):
+    return ClosedLoopSignals(timepts=timepts, reference=R, fault=S, control_inputs=controls,
                              **{k: (v if k in keep else None) for k, v in out.items()})
 
 

@@ -270,3 +270,27 @@ def test_bad_arguments_named(tank):
         simulate_closed_loop(P, obs, PI[0], **dict(kw, feedback=7, reference=np.zeros(T),
                                                    control_inputs=None,
                                                    disturbance=np.zeros(T)))
+
+
+def test_to_response_labels_every_loop(tank):
+    P, Fs, obs = tank
+    sig = simulate_closed_loop(P, obs, PI[::-1], **_kw(N=1, control_inputs=[1, 0]))
+    resp = sig.to_response(0)
+    labels = resp.output_labels
+    assert labels[:3] == ["y_r[0]", "y_r[1]", "x_true"] and labels[-3:] == ["alarm", "u[1]",
+                                                                            "u[0]"]
+    np.testing.assert_array_equal(resp.outputs[labels.index("u[1]")], sig.control[0, 0])
+    np.testing.assert_array_equal(resp.outputs[labels.index("y_r[1]")], sig.reference[0, 1])
+
+
+def test_ftc_interconnect_refuses_what_simulate_refuses(tank):
+    P, Fs, obs = tank
+    with pytest.raises(ValueError, match=r"pid lists 3 PIDs, but the plant has 2 inputs"):
+        sftc.ftc_interconnect(P, obs, PI + PI[:1], threshold=0.1)
+    with pytest.raises(ValueError, match=r"control_inputs must name each plant input once"):
+        sftc.ftc_interconnect(P, obs, PI, threshold=0.1, control_inputs=[0, 0])
+    with pytest.raises(ValueError, match=r"hold must be an int >= 0; found -2"):
+        sftc.ftc_interconnect(P, obs, PI, threshold=0.1, hold=-2)
+    # one PID on u[0]: u[1] is an input of the loop (the exogenous signal)
+    loop = sftc.ftc_interconnect(P, obs, PI[0], threshold=0.1)
+    assert loop.input_labels == ["y_r", "s[0]", "u[1]"] and loop.output_labels[-1] == "u[0]"

@@ -3,10 +3,11 @@
 :func:`sftc.simulate_closed_loop` steps every plant through one interface,
 :class:`BatchPlant` (arrays with a leading run axis N). :func:`as_plant` wraps
 
-- a discrete-time ``control.StateSpace`` in :class:`LinearPlant`: the PID drives its
-  input ``u[0]``; its other inputs ``u[1:]`` and the columns of an optional disturbance
-  matrix ``Dd`` are the exogenous signals ``disturbance``; a feedthrough D is allowed
-  from those, not from ``u[0]`` (that would be an algebraic loop through the PID);
+- a discrete-time ``control.StateSpace`` in :class:`LinearPlant`: the controller drives
+  its input ``u[0]``, or the inputs of ``controlled(inputs)``; its other inputs and the
+  columns of an optional disturbance matrix ``Dd`` are the exogenous signals
+  ``disturbance``; a feedthrough D is allowed from those, not from the controlled
+  inputs (that would be an algebraic loop through the controller);
 - a discrete-time ``control.NonlinearIOSystem`` in :class:`NonlinearPlant`: same input
   convention, its update function evaluated on all runs at once when it accepts 2-D
   arrays (checked against a per-run loop on the first step);
@@ -139,9 +140,9 @@ class _StatePlant:
 class LinearPlant(_StatePlant):
     """Batched discrete LTI plant ``x+ = A x + B u + Dd d``, ``y = C x + D u``.
 
-    The PID drives the input ``u[0]``; the other inputs ``u[1:]`` of ``sys`` and the
-    columns of ``Dd`` together are the disturbance ``d`` of ``step``
-    (``ndisturbances = ninputs - 1 + Dd.shape[1]``, in that order).
+    The controller drives the input ``u[0]`` (or the inputs of :meth:`controlled`); the
+    other inputs of ``sys`` and the columns of ``Dd`` together are the disturbance ``d``
+    of ``step`` (``ndisturbances = ninputs - 1 + Dd.shape[1]``, in that order).
 
     Parameters
     ----------
@@ -310,8 +311,8 @@ class LinearPlant(_StatePlant):
 class NonlinearPlant(_StatePlant):
     """A discrete-time ``control.NonlinearIOSystem`` as a batched plant.
 
-    The PID drives the input ``u[0]``; the other inputs ``u[1:]`` are the disturbance
-    ``d`` of ``step``. The output function must not depend on ``u[0]`` (checked by
+    The controller drives the input ``u[0]`` (or the inputs of :meth:`controlled`);
+    the other inputs are the disturbance ``d`` of ``step``. The output function must not depend on ``u[0]`` (checked by
     :func:`simulate_closed_loop` at the initial state).
 
     Parameters
