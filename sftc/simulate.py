@@ -1,4 +1,4 @@
-"""Closed-loop simulation: plant + sensor fault + observer + compensation (56) + PID.
+"""Closed-loop simulation: plant + sensor fault + observer + compensation (56) + control.
 
 Everything is vectorised across N runs from the start: every signal is an array with a
 leading run axis, and one call simulates N scenarios (different seeds, faults,
@@ -9,19 +9,50 @@ and time step. Per time step k:
    ``y_k = fault_k(h(x_k) + v_k)`` through the ``sensor_fault`` hook;
 2. the observer gives ``xhat_k = z_k + H (y_k - y_op)`` (19);
 3. the residual ``r_k`` and alarm ``|r_k| > k`` (55)/(56);
-4. ``y_c,k = y_k - F_s shat_k`` while the alarm is on and compensation is enabled (56);
-5. ``u_k = PID(y_r,k, y_c,k[feedback])``;
+4. ``y_c,k = y_k - F_s shat_k`` while the alarm is on (or was, less than ``hold``
+   samples ago) and compensation is enabled (56);
+5. ``u_k = K(y_r,k, y_c,k[feedback])``, the controller;
 6. ``z_{k+1} = F z_k + Sigma B u_k + L (y_k - y_op)`` and ``x_{k+1} = f(x_k, u_k, d_k)``.
+
+Controllers
+-----------
+``pid`` is one PID (gains or a :class:`sftc.PID`), a list of PIDs, or a discrete
+python-control ``StateSpace`` / ``NonlinearIOSystem`` (MIMO LQG, a decoupler, MPC as
+an I/O system):
+
+=====================  ================================  ===========================
+``pid``                reads                             drives
+=====================  ================================  ===========================
+one PID                ``reference`` (T,) or (N, T),     ``u[control_inputs]``
+                       ``yc[feedback]``                  (default ``u[0]``)
+list of L PIDs         loop i: row i of ``reference``    loop i: ``u[control_inputs
+                       (L, T) or (N, L, T),              [i]]`` (default ``u[i]``)
+                       ``yc[feedback[i]]`` (default i)
+controller system      inputs: the references (rows of   its outputs, in order:
+                       ``reference``), then              ``u[control_inputs]``
+                       ``yc[feedback]`` (default all)    (default ``u[0:noutputs]``)
+=====================  ================================  ===========================
+
+With several loops (a list or a system) a 2-D ``reference`` is always (loops, T), never
+(runs, T), and ``reference``, ``feedback`` and ``control`` of the result have a loop
+axis. A controller system starts at the zero state and is stepped for all runs at once
+(its update and output functions batched where they accept 2-D arrays, as for a
+:class:`NonlinearPlant`). The compiled loop covers one PID and the list of PIDs; a
+controller system runs in the numpy loop.
 
 Plants
 ------
 :func:`simulate_closed_loop` takes a discrete-time ``control.StateSpace``, a
 discrete-time ``control.NonlinearIOSystem`` or any object implementing the batched plant
-protocol :class:`BatchPlant` (:mod:`sftc.plants.base`: the PID drives ``u[0]``, the other
-inputs are the ``disturbance``).
+protocol :class:`BatchPlant` (:mod:`sftc.plants.base`; a ``BatchPlant`` has one
+controlled input, the ``u`` of its ``step``). Every plant input is either driven by the
+controller or given: the inputs not in ``control_inputs`` are exogenous, and
+``disturbance`` gives them (in plant-input order, then the columns of ``Dd``, which are
+zero when not given). An exogenous input that is not given is refused, naming it: pass
+zeros to mean zero.
 
-The simulator refuses continuous-time plants and observers, sampling times that differ
-between plant, observer, PID and ``timepts``, and observers whose sizes do not match the
+The simulator refuses continuous-time plants, observers and controllers, sampling times
+that differ between them and ``timepts``, and observers whose sizes do not match the
 plant (measurements, model states, inputs).
 
 Sensor faults
@@ -66,7 +97,6 @@ True
 True
 """
 
-import numbers
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -74,11 +104,12 @@ import numpy as np
 
 from . import _kernels
 from ._closed_loop import (RECORDABLE, check_deferred, check_record,  # noqa: F401
-                           dummies, fast_supported, run_compiled, uio_class)
-from ._loop import check_timing, pid_settings
-from ._validate import as_matrix, brief, check_choice, describe, positive_scalar
-from .detection import SensorFaultCompensator
-from .pid import PID
+                           fast_supported, run_compiled, uio_class)
+from ._controllers import batch_reference, controller_law, reference_runs
+from ._controllers import start as start_controller
+from ._loop import check_timing
+from ._numpy_loop import Estimator, outputs, run_numpy
+from ._validate import as_int, as_matrix, brief, describe
 from .plants.base import BatchPlant, LinearPlant, NonlinearPlant, as_plant
 
 __all__ = ["BatchPlant", "SensorFaultHook", "LinearPlant", "NonlinearPlant", "as_plant",
@@ -144,6 +175,13 @@ def _batch(name, value, N, T, inner=None, finite=True):
 class ClosedLoopSignals:
     """Arrays of one batch simulation, each with a leading run axis (N, ..., T).
 
+    ``reference``, ``feedback`` and ``control`` are (N, T) for one PID and (N, loops,
+    T) for a list of PIDs or a controller (the rows: the references, the fed-back
+    compensated measurements, the plant inputs ``control_inputs`` in their order);
+    ``states`` holds the plant's own states (N, n, T); ``alarm`` the raw alarm of (56);
+    ``compensating`` (N, T) where compensation was applied (the alarm, held ``hold``
+    samples, and compensation enabled for the run).
+
     Examples
     --------
     >>> import control as ct, numpy as np
@@ -171,6 +209,8 @@ class ClosedLoopSignals:
     control: np.ndarray
     fault: np.ndarray
     states: np.ndarray
+    compensating: np.ndarray = None
+    control_inputs: tuple = (0,)
 
     def to_response(self, run=0):
         """One run as a ``control.TimeResponseData`` with labelled outputs (all signals
@@ -202,15 +242,18 @@ class ClosedLoopSignals:
 
         p = self.measured.shape[1]
         nx, q = self.xhat.shape[1], self.shat.shape[1]
+        ref, u = self.reference[run], self.control[run]
+        several = u.ndim == 2  # a loop axis: several loops or a controller
         outputs = np.vstack([
-            self.reference[run][None], self.position[run][None], self.measured[run],
+            ref if several else ref[None], self.position[run][None], self.measured[run],
             self.compensated[run], self.xhat[run], self.shat[run], self.residual[run],
-            self.alarm[run][None].astype(float), self.control[run][None],
+            self.alarm[run][None].astype(float), u if several else u[None],
         ])
-        labels = (["y_r", "x_true"] + [f"y[{k}]" for k in range(p)]
+        refs = [f"y_r[{i}]" for i in range(ref.shape[0])] if several else ["y_r"]
+        labels = (refs + ["x_true"] + [f"y[{k}]" for k in range(p)]
                   + [f"yc[{k}]" for k in range(p)] + [f"xhat[{i}]" for i in range(nx)]
                   + [f"shat[{j}]" for j in range(q)] + [f"r[{k}]" for k in range(p)]
-                  + ["alarm", "u[0]"])
+                  + ["alarm"] + [f"u[{i}]" for i in self.control_inputs])
         return ct.TimeResponseData(
             self.timepts, outputs, self.states[run], self.fault[run], output_labels=labels,
             state_labels=[f"x[{i}]" for i in range(self.states.shape[1])],
@@ -220,30 +263,36 @@ class ClosedLoopSignals:
 
 def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None, Fs=None,
                          disturbance=None, noise=None, sensor_fault=None, sftc=True,
-                         threshold=None, residual="fault", feedback=0, initial_state=None,
-                         observer_initial="exact", Dd=None, backend="auto", record=None):
+                         threshold=None, residual="fault", feedback=None, initial_state=None,
+                         observer_initial="exact", Dd=None, backend="auto", record=None,
+                         control_inputs=None, hold=0):
     """Simulate N closed loops with sensor fault compensation, vectorised across runs.
 
     Parameters
     ----------
     plant : control.StateSpace, control.NonlinearIOSystem or BatchPlant
-        Discrete-time plant (see the module docstring): the PID drives its input
-        ``u[0]``; its other inputs are the ``disturbance``.
+        Discrete-time plant (see the module docstring): the controller drives its
+        inputs ``control_inputs``; its other inputs are given in ``disturbance``.
     observer : UnknownInputObserver, LipschitzUIO, object or None
         :class:`sftc.UnknownInputObserver`, :class:`sftc.LipschitzUIO` or any object
         with ``Fs``, ``plant_C`` and the batch interface ``batch_start``,
         ``batch_correct``, ``batch_advance`` (the EKF/UKF baselines); None runs the
-        loop without estimator (no compensation). An observer designed with one input
-        gets ``u[0] - u_op``; one designed on all the plant's inputs also gets the
-        disturbance inputs.
-    pid : dict or PID
-        Gains ``dict(Kp=, Ki=, Kd=, output_limits=None, ...)`` (any keyword of
-        :class:`sftc.PID` but ``dt`` and ``n_runs``), or a :class:`~sftc.PID` whose
-        settings (not its state) are used; its ``dt`` must match.
+        loop without estimator (no compensation). An observer designed on the
+        controlled inputs gets ``u - u_op`` of those (in ``control_inputs`` order); one
+        designed on all the plant's inputs also gets the exogenous ones.
+    pid : dict, PID, list of them, or control.StateSpace / NonlinearIOSystem
+        One PID: gains ``dict(Kp=, Ki=, Kd=, output_limits=None, ...)`` (any keyword
+        of :class:`sftc.PID` but ``dt`` and ``n_runs``) or a :class:`~sftc.PID` whose
+        settings (not its state) are used; a list of them, one per loop; or a discrete
+        controller, inputs the references then the compensated measurements, outputs
+        the controlled inputs (module docstring, "Controllers"). Every ``dt`` must
+        match.
     timepts : array_like, shape (T,)
         Uniform sample times; their spacing must equal the ``dt`` of the plant, the
         observer and the PID (where they have one).
-    reference : array_like, shape (T,) or (N, T)
+    reference : array_like
+        One PID: (T,) or (N, T); several loops or a controller: (loops, T) or
+        (N, loops, T), a 2-D array always read as (loops, T).
     fault : array_like, optional
         Additive sensor fault s entering as ``Fs s``: shape (T,), (q, T), (N, T) or
         (N, q, T) (default zero).
@@ -251,8 +300,8 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         How the fault enters the measurement (the true one; default the observer's).
     disturbance : array_like, optional
         Disturbance d of the plant: (T,) or (N, T) for one channel, (nd, T) or
-        (N, nd, T) for nd channels (a ``StateSpace``'s inputs ``u[1:]`` then the
-        columns of ``Dd``).
+        (N, nd, T) for nd channels (the plant inputs not in ``control_inputs``, in
+        input order, then the columns of ``Dd``); required when such inputs exist.
     noise : array_like, optional
         Measurement noise, shape (N, p, T) or broadcastable.
     sensor_fault : SensorFaultHook, optional
@@ -270,8 +319,10 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         and below the smallest fault that must be compensated.
     residual : {"fault", "paper"}
         Residual driving the switch (:mod:`sftc.detection`).
-    feedback : int
-        Index of the measurement fed to the PID.
+    feedback : int or list of int, optional
+        The measurement fed to one PID (default 0); one per PID of a list (default
+        ``range(len(pid))``); the measurements a controller reads after its references
+        (default all).
     initial_state : array_like, optional
         Plant initial state, (n,) or (N, n).
     observer_initial : {"exact", "zero"} or array_like
@@ -287,15 +338,22 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     record : sequence of str, optional
         Signals to keep (default all): names of the :class:`ClosedLoopSignals`
         arrays ``position``, ``measured``, ``compensated``, ``feedback``, ``xhat``,
-        ``shat``, ``residual``, ``alarm``, ``control``, ``states``; the others are None.
-        Large campaigns record only what their metrics need.
+        ``shat``, ``residual``, ``alarm``, ``control``, ``states``, ``compensating``;
+        the others are None. Large campaigns record only what their metrics need.
     backend : {"auto", "numba", "numpy"}
         ``"auto"`` uses the compiled loop (``sftc._kernels``, the ``fast`` extra)
-        when numba is installed and the case is supported (a single-input
-        :class:`LinearPlant` with at most one disturbance channel, a linear
-        :class:`~sftc.UnknownInputObserver`, PID with clamping anti-windup, no
-        ``sensor_fault`` hook), and the numpy loop otherwise; both give the same
-        numbers to rounding.
+        when numba is installed and the case is supported (a :class:`LinearPlant`
+        with at most one disturbance channel, a linear
+        :class:`~sftc.UnknownInputObserver` on the controlled inputs, one PID or a
+        list of PIDs with clamping anti-windup, no ``sensor_fault`` hook), and the
+        numpy loop otherwise; both give the same numbers to rounding.
+    control_inputs : int or list of int, optional
+        The plant inputs the controller drives, in its output order (default ``[0]``
+        for one PID, ``range(len(pid))`` for a list, ``range(noutputs)`` for a
+        controller); distinct.
+    hold : int
+        Samples that compensation stays on after the last alarm
+        (:meth:`SensorFaultCompensator.switch`; default 0, the switch of (56)).
 
     Returns
     -------
@@ -305,9 +363,11 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     Raises
     ------
     ValueError
-        For a continuous-time plant or observer, sampling times that differ, an
-        observer whose sizes do not fit the plant, a missing threshold, or signals of
-        the wrong shape.
+        For a continuous-time plant, observer or controller, sampling times that
+        differ, an observer or controller whose sizes do not fit the plant, more PIDs
+        than plant inputs, ``feedback`` or ``control_inputs`` out of range (or the
+        latter repeated), ``hold < 0``, a plant input that nothing drives nor gives, a
+        missing threshold, or signals of the wrong shape.
     TypeError
         For a plant that is neither a python-control system nor a :class:`BatchPlant`.
 
@@ -330,14 +390,32 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     >>> round(float(sig.shat[1, 0, -1]), 2)     # the fault estimate
     0.1
     """
+    return _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance,
+                     noise, sensor_fault, sftc, threshold, residual, feedback, initial_state,
+                     observer_initial, Dd, backend, record, control_inputs, hold)
+
+
+def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, noise,
+              sensor_fault, sftc, threshold, residual, feedback, initial_state,
+              observer_initial, Dd, backend, record, control_inputs, hold):
+    """:func:`simulate_closed_loop` (its docstring is the documentation)."""
     plant = as_plant(plant, Dd)
+    law = controller_law(pid, feedback, control_inputs, int(getattr(plant, "ninputs", 1)),
+                         int(plant.noutputs))
+    if law.controls != getattr(plant, "controls", (0,)):  # which inputs are driven
+        if not isinstance(plant, (LinearPlant, NonlinearPlant)):
+            raise ValueError(f"control_inputs {list(law.controls)} needs a StateSpace or "
+                             "NonlinearIOSystem plant; a BatchPlant has one controlled "
+                             "input, u[0] (the u of its step)")
+        plant = plant.controlled(law.controls)
+    hold = as_int("hold", hold, minimum=0)
     deferred = _may_compile(backend, sensor_fault, plant, observer)
     timepts, dt = check_timing(timepts, plant, observer, pid, deferred)
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend must be one of 'auto', 'numba', 'numpy'; found {backend!r}")
     loop = _Loop.build(plant, observer, timepts, reference, fault, Fs, disturbance, noise,
-                       sensor_fault, sftc, feedback, initial_state, not deferred)
-    ctrl = PID(dt=dt, n_runs=loop.N, **pid_settings(pid))
+                       sensor_fault, sftc, law, initial_state, not deferred)
+    ctrl = start_controller(law, dt, loop.N, timepts)
     fast = backend != "numpy" and sensor_fault is None and fast_supported(plant, observer,
                                                                            ctrl)
     compiled = fast and _kernels.numba_available()
@@ -347,26 +425,27 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
     y0 = None if z_exact else loop.measure(loop.X, 0)
     if deferred and not compiled:
         check_deferred(timepts, arrays=loop.given())
-    est = None if observer is None else _Estimator(observer, loop, threshold, residual,
-                                                     compiled)
+    est = None if observer is None else Estimator(observer, loop, threshold, residual,
+                                                     compiled, hold)
     Z = None if est is None or z_exact else est.start(observer_initial, y0)
     keep, rec = check_record(record)
-    out = _outputs(loop, est, keep, compiled)
+    out = outputs(loop, est, keep, compiled)
     if backend == "numba" and not fast:
-        raise ValueError("backend='numba' needs a single-input LinearPlant with at most one "
-                         "disturbance channel, a linear UnknownInputObserver, a PID with "
-                         "anti_windup='clamp' and no sensor_fault hook")
+        raise ValueError("backend='numba' needs a LinearPlant with at most one disturbance "
+                         "channel, a linear UnknownInputObserver on the controlled inputs, "
+                         "one PID or a list of PIDs with anti_windup='clamp' and no "
+                         "sensor_fault hook")
     if compiled:
         chk = run_compiled(plant, observer, est.Fo, est.threshold, residual, ctrl, loop.R,
                            loop.S, loop.Dist if loop.nd == 1 else np.zeros((1, loop.T)),
-                           loop.V, loop.X, Z, loop.sftc_mask, feedback, loop.Fs,
-                           loop.u_op, out, rec, noise is None, timepts)
+                           loop.V, loop.X, Z, loop.sftc_mask, law, loop.Fs,
+                           loop.u_op, hold, out, rec, noise is None, timepts)
         check_deferred(timepts, chk)
     else:
         if backend == "numba":
             _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
-        _run_numpy(loop, est, ctrl, Z, y0, out)
-    return _signals(timepts, loop.R, loop.S, out, keep)
+        run_numpy(loop, est, ctrl, Z, y0, out)
+    return _signals(timepts, loop.R, loop.S, out, keep, law.controls)
 
 
 def _may_compile(backend, sensor_fault, plant, observer):
@@ -386,7 +465,7 @@ class _Loop:
 
     @classmethod
     def build(cls, plant, observer, timepts, reference, fault, Fs, disturbance, noise,
-              sensor_fault, sftc, feedback, initial_state, finite):
+              sensor_fault, sftc, law, initial_state, finite):
         self = cls()
         self.plant, self.timepts, self.sensor_fault = plant, timepts, sensor_fault
         self.T, p = timepts.shape[0], int(plant.noutputs)
@@ -397,8 +476,15 @@ class _Loop:
         self.nd = nd = int(getattr(plant, "ndisturbances", 1))
         if nd == 0 and disturbance is not None:
             raise ValueError("disturbance given, but the plant has no disturbance input "
-                             "(give Dd, or a StateSpace with inputs beyond u[0])")
-        N = max(_runs(reference, None), _runs(fault, q), _runs(noise, p),
+                             "(give Dd, or a plant with inputs that no loop drives)")
+        exo = getattr(plant, "exogenous", ())
+        if disturbance is None and exo:
+            names = ", ".join(f"u[{i}]" for i in exo)
+            raise ValueError(
+                f"plant input{'s' if len(exo) > 1 else ''} {names} "
+                f"{'are' if len(exo) > 1 else 'is'} driven by no loop and not given: pass "
+                f"{'them' if len(exo) > 1 else 'it'} in disturbance= (zeros to mean zero)")
+        N = max(reference_runs(law, reference), _runs(fault, q), _runs(noise, p),
                 _runs(disturbance, None if nd == 1 else nd),
                 int(getattr(sensor_fault, "N", 1)))
         mask = _compensation_mask(sftc)
@@ -410,7 +496,8 @@ class _Loop:
             mask = np.broadcast_to(mask, (N,))
         self.sftc_mask = mask
         T = self.T
-        self.R = _batch("reference", reference, N, T, finite=finite)
+        self.R = batch_reference(law, reference, N, T,
+                                 lambda *a, **k: _batch(*a, finite=finite, **k))
         self.S = np.zeros((N, q, T)) if fault is None else \
             _batch("fault", fault, N, T, inner=q, finite=finite)
         if disturbance is None:
@@ -422,12 +509,7 @@ class _Loop:
         self.V = np.zeros((1, p, 1)) if noise is None else \
             _batch("noise", noise, N, T, inner=p, finite=finite)
         self._given = (fault is not None, disturbance is not None, noise is not None)
-        if (type(feedback) is not int and (isinstance(feedback, bool) or
-                                           not isinstance(feedback, numbers.Integral))) \
-                or not 0 <= feedback < p:
-            raise ValueError(f"feedback must be a measurement index in [0, {p}); "
-                             f"found {feedback!r}")
-        self.feedback = feedback
+        self.law = law
         self.X = _initial_states(initial_state, N, plant.nstates)
         self.timed = isinstance(plant, NonlinearPlant)
         self.feed = self.timed or (isinstance(plant, LinearPlant) and plant.feedthrough)
@@ -435,8 +517,14 @@ class _Loop:
             _check_no_algebraic_loop(plant, self.X, self.d_at(0), timepts[0], N)
         self.hook_state = sensor_fault.start() if sensor_fault is not None else None
         self.y_op = np.asarray(getattr(plant, "y_op", np.zeros(p)), float)
-        self.u_op = float(getattr(plant, "u_op", 0.0))
+        # the controlled inputs' operating point: a float for one, else (len(controls),)
+        u_op = getattr(plant, "u_op", 0.0)
+        self.u_op = u_op if type(u_op) is float else float(u_op) if np.ndim(u_op) == 0 \
+            else np.asarray(u_op, float)
+        exo_op = getattr(plant, "u_op_exogenous", None)
+        self.u_op_exo = np.zeros(len(exo)) if exo_op is None else np.asarray(exo_op, float)
         self.m_plant = int(getattr(plant, "ninputs", 1))
+        self.exo = exo
         return self
 
     def given(self):
@@ -475,135 +563,6 @@ class _Loop:
                              f"equivalent additive fault); found {s.shape} at step {k}")
         self.S[:, :, k] = s
         return y
-
-
-class _Estimator:
-    """The observer of the loop, its checks, its inputs and the switch (56)."""
-
-    def __init__(self, observer, loop, threshold, residual, compiled):
-        self.observer, self.loop = observer, loop
-        # an observer with its own operating point takes absolute signals and states
-        self.absolute = getattr(observer, "operating_point", None) is not None
-        self.Fo, self.nm, self.qo, self.m_obs, self.D_ext = _check_observer(
-            observer, loop.plant, loop.X, loop.p, loop.m_plant, self.absolute)
-        if threshold is None:
-            raise ValueError(
-                "threshold is required with an observer: the alarm level k of (56), in "
-                "the units of y. Choose it above the peak fault-free residual of your loop "
-                "(simulate with fault=None and your noise, then take a margin over "
-                "max |signals.residual|) and below the smallest fault to compensate")
-        if compiled:  # the compensator's checks (same messages); the kernel runs (56)
-            self.threshold = positive_scalar("threshold", threshold, allow_zero=True)
-            check_choice("residual", residual, ("fault", "paper"))
-            self.comp = None
-        else:
-            self.threshold = threshold
-            self.comp = SensorFaultCompensator(self.Fo, observer.plant_C,
-                                               threshold=threshold, residual=residual)
-
-    def u(self, u, k):
-        """The observer's known input: ``u - u_op`` (and the disturbance inputs)."""
-        loop = self.loop
-        u_op = 0.0 if self.absolute else loop.u_op
-        if self.m_obs == 1:
-            return (u - u_op)[:, None]
-        return np.hstack([(u - u_op)[:, None],
-                          np.reshape(loop.d_at(k), (loop.N, -1))[:, :self.m_obs - 1]])
-
-    def y(self, y, k):
-        """The observer's measurement: ``y - y_op`` less a known feedthrough."""
-        loop = self.loop
-        y_obs = y if self.absolute else y - loop.y_op
-        if self.D_ext is not None:
-            y_obs = y_obs - np.reshape(loop.d_at(k), (loop.N, -1))[:, :self.m_obs - 1] \
-                @ self.D_ext.T
-        return y_obs
-
-    def start(self, observer_initial, y_first):
-        """``batch_start`` from ``observer_initial`` (see :func:`simulate_closed_loop`)."""
-        loop, obs, nm, qo = self.loop, self.observer, self.nm, self.qo
-        N = loop.N
-        y0 = self.y(y_first, 0)
-        if isinstance(observer_initial, str):
-            if observer_initial == "exact":
-                xbar0 = np.zeros((N, nm + qo))
-                xbar0[:, :nm] = loop.X if self.absolute else _model_state(loop.plant,
-                                                                          loop.X, obs)
-            elif observer_initial == "zero":
-                xbar0 = y0 @ np.asarray(getattr(obs, "H", np.zeros((nm + qo, loop.p)))).T
-            else:
-                raise ValueError("observer_initial must be 'exact', 'zero' or an array; "
-                                 f"found {observer_initial!r}")
-        else:
-            want = nm + qo
-            try:
-                xbar0 = np.array(np.broadcast_to(np.asarray(observer_initial, float),
-                                                 (N, want)))
-            except (TypeError, ValueError):
-                raise ValueError(
-                    "observer_initial must be 'exact', 'zero' or the first estimate "
-                    f"[x; s] of shape ({want},) or ({N}, {want}); found "
-                    + describe(observer_initial)) from None
-            if not np.isfinite(xbar0).all():
-                raise ValueError("observer_initial must be finite; found non-finite values")
-        return obs.batch_start(N, xbar0, y0)
-
-
-def _run_numpy(loop, est, ctrl, Z, y_next, out):
-    """Steps 1-6 of the module docstring, one numpy operation per signal and step."""
-    plant, X, fb = loop.plant, loop.X, loop.feedback
-    for k in range(loop.T):
-        y = y_next
-        out["states"][:, :, k] = X
-        out["position"][:, k] = _position(plant, X)
-        out["measured"][:, :, k] = y
-        if est is not None:
-            y_obs = est.y(y, k)
-            xhat = est.observer.batch_correct(Z, y_obs)  # (19): xhat_k from y_k
-            r = est.comp.residual(y_obs, xhat)  # (55) or the fault-sensitive form
-            raw_alarm = est.comp.alarm(r)
-            alarm = raw_alarm & loop.sftc_mask
-            yc = y - alarm[:, None] * (xhat[:, est.nm:] @ est.Fo.T)  # (56)
-            out["xhat"][:, :, k] = xhat[:, :est.nm]
-            out["shat"][:, :, k] = xhat[:, est.nm:]
-            out["residual"][:, :, k] = r
-            out["alarm"][:, k] = raw_alarm
-        else:
-            yc = y
-        out["compensated"][:, :, k] = yc
-        out["feedback"][:, k] = yc[:, fb]
-        u = ctrl.step(loop.R[:, k], yc[:, fb])
-        out["control"][:, k] = u
-        if est is not None:
-            # the observer's model works in deviations from the operating point u_op
-            Z = est.observer.batch_advance(Z, xhat, y_obs, est.u(u, k))
-        X = loop.step(X, u, k)
-        if k + 1 < loop.T:
-            y_next = loop.measure(X, k + 1)
-
-
-def _outputs(loop, est, keep, compiled):
-    """The output arrays: for the compiled loop the recorded ones (it writes every entry)
-    and dummies for the others; for the numpy loop all of them."""
-    N, T, p, n = loop.N, loop.T, loop.p, loop.plant.nstates
-    nm, qo = (0, 0) if est is None else (est.nm, est.qo)
-    shapes = dict(position=(N, T), measured=(N, p, T), compensated=(N, p, T),
-                  feedback=(N, T), xhat=(N, nm, T), shat=(N, qo, T), residual=(N, p, T),
-                  alarm=(N, T), control=(N, T), states=(N, n, T))
-    if compiled:
-        out = dummies()
-        for name in keep:
-            out[name] = np.empty(shapes[name], bool if name == "alarm" else float)
-        return out
-    out = {}
-    for name, shape in shapes.items():
-        if name == "alarm":
-            out[name] = np.zeros(shape, bool)
-        elif name in ("xhat", "shat", "residual"):
-            out[name] = np.full(shape, np.nan)  # NaN without an observer
-        else:
-            out[name] = np.empty(shape)
-    return out
 
 
 def _check_hook(sensor_fault, fault):
@@ -669,11 +628,15 @@ def _initial_states(initial_state, N, n):
 
 
 def _check_no_algebraic_loop(plant, X, d0, t0, N):
-    y_a = plant.output(X, d0, t0, u=np.zeros(N))
-    y_b = plant.output(X, d0, t0, u=np.ones(N))
+    controls = getattr(plant, "controls", (0,))
+    shape = (N,) if len(controls) == 1 else (N, len(controls))
+    y_a = plant.output(X, d0, t0, u=np.zeros(shape))
+    y_b = plant.output(X, d0, t0, u=np.ones(shape))
     if not np.allclose(y_a, y_b, rtol=1e-12, atol=0):
-        raise ValueError("the plant's output function depends on u[0], the PID's input "
-                         "(an algebraic loop); found different outputs for u[0] = 0 and 1")
+        names = ", ".join(f"u[{i}]" for i in controls)
+        raise ValueError(f"the plant's output function depends on {names}, the "
+                         "controller's input (an algebraic loop); found different outputs "
+                         f"for {names} = 0 and 1")
 
 
 def _runs(value, inner):
@@ -691,46 +654,8 @@ def _runs(value, inner):
     return 1
 
 
-def _model_state(plant, X, observer=None):
-    # an estimator on a plant model of its own (the nonlinear-plant Kalman filters)
-    # maps the plant's states into its coordinates itself
-    f = getattr(observer, "model_state", None) or getattr(plant, "model_state", None)
-    return X if f is None else f(X)
-
-
-def _position(plant, X):
-    f = getattr(plant, "position", None)
-    return X[:, 0] if f is None else f(X)
-
-
-def _check_observer(observer, plant, X, p, m_plant, absolute=False):
-    """Sizes of the observer against the plant; returns (Fs, n_model, q, m, D_ext)."""
-    Fo = np.asarray(observer.Fs, float)
-    if Fo.shape[0] != p:
-        raise ValueError(f"observer has {Fo.shape[0]} measurements (rows of observer.Fs); "
-                         f"the plant has {p} outputs")
-    nm, qo = np.shape(observer.plant_C)[1], Fo.shape[1]
-    n_model = X.shape[1] if absolute else np.shape(_model_state(plant, X, observer))[1]
-    if nm != n_model:
-        raise ValueError(f"observer was designed for a model with {nm} states; the plant "
-                         f"has {n_model} (model) states")
-    m_obs = int(getattr(observer, "ninputs", 1))
-    if m_obs not in (1, m_plant):
-        raise ValueError(f"observer has {m_obs} known inputs; expected 1 (u[0], the PID's) "
-                         f"or {m_plant} (all the plant's inputs)")
-    D = getattr(getattr(observer, "descriptor", None), "D", None)
-    D_ext = None
-    if D is not None and np.asarray(D).any():
-        D = np.asarray(D, float)
-        if np.any(D[:, 0] != 0):
-            raise ValueError("observer's model has a feedthrough D from u[0], the PID's "
-                             "input (an algebraic loop through the controller)")
-        D_ext = D[:, 1:]
-    return Fo, nm, qo, m_obs, D_ext
-
-
-def _signals(timepts, R, S, out, keep):
-    return ClosedLoopSignals(timepts=timepts, reference=R, fault=S,
+def _signals(timepts, R, S, out, keep, controls):
+    return ClosedLoopSignals(timepts=timepts, reference=R, fault=S, control_inputs=controls,
                              **{k: (v if k in keep else None) for k, v in out.items()})
 
 
