@@ -76,6 +76,8 @@ nitpick_ignore_regex = [
                r"|False|Exception|ValueError|TypeError|ImportError|RuntimeError"
                r"|AttributeError|KeyError|UserWarning|FloatingPointError|TimeoutError"
                r"|NotImplementedError|OSError|StopIteration)"),
+    # a private mixin base of the Kalman filters (their to_iosystem), shown as a base class
+    (r"py:class", r"sftc\.baselines\._iosystem\.KalmanIOSystem"),
 ]
 
 # -- HTML ---------------------------------------------------------------------------------

@@ -3,7 +3,7 @@
 The pipeline, in the order a loop is built (one concept a module):
 
 =========================  =============================================================
-plant                      :mod:`sftc.plants` (the batched plant of the loop,
+plant                      ``sftc.plants`` (the batched plant of the loop,
                            :mod:`sftc.plants.base`; the KYB mini motion package
                            :mod:`sftc.plants.mmp`; a flexible-joint arm);
                            :mod:`sftc.operating_point` (:func:`linearize`)

@@ -875,7 +875,7 @@ class GeneratedFigure(Directive):
 # -- API completeness ------------------------------------------------------------------------
 #: public modules deliberately left out of the API reference (command-line front ends,
 #: documented on the Getting started page)
-UNDOCUMENTED_MODULES = {"sftc.cli", "sftc.casestudy.reproduce", "sftc.benchmark"}
+UNDOCUMENTED_MODULES = {"sftc.cli", "sftc.benchmark"}
 
 
 def _check_api_complete(app, env):

@@ -45,11 +45,26 @@ The package: :mod:`~sftc.casestudy.models` (conventions, the dual-sensor model),
 :mod:`~sftc.casestudy.reproduce` (``sftc reproduce``). The library never imports it.
 """
 
+from . import models as _models
 from .configurations import (build_configuration, position_estimate, run_case_study,
                              run_configuration)
-from .models import (CONFIGURATIONS, DISTURBANCE_FORCE, DUAL_REGION, K_V, PAPER_VALUES,
-                     RUNS, THRESHOLD, X0_MM, Configuration, MMPPlant, dual_sensor_model)
+from .models import DUAL_REGION, RUNS, X0_MM, Configuration, MMPPlant, dual_sensor_model
 
+# MMPPlant is documented with the plant, sftc.plants.mmp; it is here for the case study's
+# scripts
 __all__ = ["CONFIGURATIONS", "build_configuration", "run_configuration", "run_case_study",
-           "PAPER_VALUES", "MMPPlant", "dual_sensor_model", "K_V", "DISTURBANCE_FORCE",
+           "PAPER_VALUES", "dual_sensor_model", "K_V", "DISTURBANCE_FORCE",
            "THRESHOLD", "position_estimate", "Configuration"]
+
+# The public constants, with the doc comments Sphinx reads from this module.
+
+#: Names of the case-study configurations, in the order of the documentation.
+CONFIGURATIONS = _models.CONFIGURATIONS
+#: The paper's Tables 2 and 3 as printed: e_ckmax [mm] and performance [%] per window.
+PAPER_VALUES = _models.PAPER_VALUES
+#: Velocity gain of the paper model's input row, mm/s per unit of u.
+K_V = _models.K_V
+#: Load force in newtons per unit of the paper's disturbance d.
+DISTURBANCE_FORCE = _models.DISTURBANCE_FORCE
+#: Threshold k of (56) of the case study, in mm (a property of this plant and scenario).
+THRESHOLD = _models.THRESHOLD

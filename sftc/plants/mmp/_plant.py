@@ -37,7 +37,7 @@ class MMPPlant:
     model : {"paper", "reduced"}
         Coordinates of the observer's model: the paper's (x [mm], v [mm/s], 0) in
         absolute terms, or the reduced linearisation's deviations (x [mm], v [mm/s],
-        F_net [N]) from the operating point (see :func:`dual_sensor_model`).
+        F_net [N]) from the operating point (see :func:`sftc.casestudy.dual_sensor_model`).
     substeps : int
         Sub-steps of the physical integrator per 1-ms sample.
 
