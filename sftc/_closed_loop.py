@@ -110,14 +110,16 @@ def fast_supported(plant, observer, ctrl):
     if pids is None or type(plant) is not LinearPlant or plant.ndisturbances > 1 \
             or type(observer) is not uio_class():
         return False
+    for c in pids:
+        if c.derivative != "error" or (c.output_limits is not None
+                                       and c.anti_windup != "clamp"):
+            return False
     nc, m = len(plant.controls), plant.ninputs
     # the observer reads the controlled inputs (in the controller's order), or all the
     # plant's inputs when those are all controlled (the kernel permutes its columns)
-    return (observer.ninputs in ((nc,) if nc < m else (nc, m))
+    return ((observer.ninputs == nc or observer.ninputs == m == nc)
             and observer.operating_point is None
-            and not np.asarray(observer.descriptor.D).any()
-            and all(c.derivative == "error"
-                    and (c.output_limits is None or c.anti_windup == "clamp") for c in pids))
+            and not observer.descriptor.D.any())
 
 
 _UIO = []
@@ -145,7 +147,8 @@ def run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z, 
     # threads pay off only with several runs per thread
     kernel = _kernels.specialized(
         "closed_loop_linear", parallel=len(X) >= 8, n=plant.nstates, p=plant.noutputs,
-        q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults, nl=nl, rec=rec)
+        q=Fs.shape[1], nb=observer.nstates, qo=observer.nfaults, nl=nl, held=hold > 0,
+        rec=rec)
     nb, nm = observer.nstates, observer.nplant
     # the residual's prediction matrix on [xhat; shat]: C_bar = [C, Fs] for (55), [C, 0]
     # for the fault residual (SensorFaultCompensator.residual)
@@ -156,14 +159,15 @@ def run_compiled(plant, observer, Fo, thr, residual, ctrl, R, S, Dist, V, X, Z, 
     # an observer on all the plant's inputs (all controlled): its columns in loop order
     SB = observer.SB if observer.ninputs == nl else observer.SB[:, list(plant.controls)]
     u_op = (u_op,) if type(u_op) is float else u_op  # a float for one loop
-    loops = np.array([(c.Kp, c.Ki, c.Kd, c.output_limits is not None,
-                       *(c.output_limits or (0.0, 0.0)), fb, uo)
-                      for c, fb, uo in zip(pids, law.feedback, u_op)], float)
+    loops = np.array([[c.Kp, c.Ki, c.Kd, c.output_limits is not None,
+                       *(c.output_limits or (0.0, 0.0)), law.feedback[i], u_op[i]]
+                      for i, c in enumerate(pids)])
     c = np.ascontiguousarray
     W = plant._W if plant.ndisturbances else np.zeros((plant.nstates, 1))
     N, T = len(X), t.shape[0]
     R = _lead(R)
-    R = R.reshape(R.shape[0], nl, T)  # one loop: (N, T) as (N, 1, T)
+    if R.ndim == 2:  # one loop: (N, T) as (N, 1, T)
+        R = R.reshape(R.shape[0], 1, T)
     fbk, u = out["feedback"], out["control"]
     if fbk.ndim == 2:  # one loop: (N, T) as (N, 1, T)
         fbk = fbk[:, None, :]

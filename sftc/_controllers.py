@@ -101,6 +101,8 @@ def controller_law(pid, feedback, control_inputs, m, p):
     plant of ``m`` inputs and ``p`` measurements; returns a :class:`Law`."""
     if isinstance(pid, (dict, PID)):
         settings = [pid_settings(pid)]
+        if feedback is None and control_inputs is None:
+            return Law("pid", settings, None, (0,), (0,), 1)
         fb = 0 if feedback is None else feedback
         if type(fb) is not int and hasattr(fb, "__len__"):
             fb = _indices("feedback", fb, p, "a measurement", 1, "loop")[0]
@@ -165,12 +167,11 @@ class _PIDs:
     def __init__(self, law, dt, N):
         self.pids = [PID(dt=dt, n_runs=N, **s) for s in law.settings]
         self.feedback, self.one = law.feedback, not law.several
-        self.u = np.empty((N, len(self.pids)))
 
     def step(self, k, r, yc):
         if self.one:
             return self.pids[0].step(r, yc[:, self.feedback[0]])
-        u = np.empty_like(self.u)
+        u = np.empty((len(r), len(self.pids)))
         for i, (pid, fb) in enumerate(zip(self.pids, self.feedback)):
             u[:, i] = pid.step(r[:, i], yc[:, fb])
         return u

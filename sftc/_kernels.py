@@ -67,6 +67,7 @@ _DIM_LINES = {
     "closed_loop_linear": {"n": "    n = A.shape[0]\n", "p": "    p = C.shape[0]\n",
                            "q": "    q = Fs.shape[1]\n", "nb": "    nb = SA.shape[0]\n",
                            "qo": "    qo = Fo.shape[1]\n", "nl": "    nl = loops.shape[0]\n",
+                           "held": "    held = hold > 0\n",
                            "rec": "    r_pos, r_meas, r_comp, r_fb, r_xh, r_sh, r_res, r_al, "
                                   "r_u, r_x, r_on = (\n        rec[0], rec[1], rec[2], "
                                   "rec[3], rec[4], rec[5], rec[6], rec[7], rec[8], rec[9],\n"
@@ -213,6 +214,7 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
     nb = SA.shape[0]
     qo = Fo.shape[1]
     nl = loops.shape[0]
+    held = hold > 0
     nm = nb - qo
     noise = V.shape[2] > 1
     Kp, Ki, Kd, lo, hi, u_op = (loops[:, 0], loops[:, 1], loops[:, 2], loops[:, 4],
@@ -337,11 +339,14 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                     rmax = abs(acc)
             on = rmax > thr
             # 4. compensation (56), on while the alarm is or hold is left
-            act = (on or left > 0) and mask[i]
-            if on:
-                left = hold
-            elif left > 0:
-                left -= 1
+            if held:
+                act = (on or left > 0) and mask[i]
+                if on:
+                    left = hold
+                elif left > 0:
+                    left -= 1
+            else:
+                act = on and mask[i]
             for r in range(p):
                 corr = 0.0
                 if act:

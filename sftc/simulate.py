@@ -408,7 +408,8 @@ def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, 
                              "NonlinearIOSystem plant; a BatchPlant has one controlled "
                              "input, u[0] (the u of its step)")
         plant = plant.controlled(law.controls)
-    hold = as_int("hold", hold, minimum=0)
+    if type(hold) is not int or hold < 0:
+        hold = as_int("hold", hold, minimum=0)
     deferred = _may_compile(backend, sensor_fault, plant, observer)
     timepts, dt = check_timing(timepts, plant, observer, pid, deferred)
     if backend not in ("auto", "numba", "numpy"):
