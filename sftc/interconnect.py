@@ -128,7 +128,7 @@ def ftc_interconnect(plant, observer, pid, *, Fs=None, threshold, residual="faul
     observer : UnknownInputObserver or LipschitzUIO
         Designed for this plant (same dt, measurements and states; no feedthrough D),
         on the controlled inputs (in ``control_inputs`` order) or on all the plant's.
-    pid : dict, PID, list of them, or control.StateSpace / NonlinearIOSystem
+    pid : dict, PID, list of dict or PID, control.StateSpace or NonlinearIOSystem
         One PID (gains, built at the plant's dt, or a :class:`~sftc.PID`), a list of
         PIDs (loop i: reference ``y_r[i]``, measurement ``yc[feedback[i]]``, output
         ``u[control_inputs[i]]``), or a discrete controller whose inputs are the

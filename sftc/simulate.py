@@ -280,7 +280,7 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         loop without estimator (no compensation). An observer designed on the
         controlled inputs gets ``u - u_op`` of those (in ``control_inputs`` order); one
         designed on all the plant's inputs also gets the exogenous ones.
-    pid : dict, PID, list of them, or control.StateSpace / NonlinearIOSystem
+    pid : dict, PID, list of dict or PID, control.StateSpace or NonlinearIOSystem
         One PID: gains ``dict(Kp=, Ki=, Kd=, output_limits=None, ...)`` (any keyword
         of :class:`sftc.PID` but ``dt`` and ``n_runs``) or a :class:`~sftc.PID` whose
         settings (not its state) are used; a list of them, one per loop; or a discrete

@@ -1,9 +1,9 @@
-"""The one tuning rule of the Kalman baselines (:func:`kalman_tuning`).
+"""The one tuning rule of the Kalman baselines (:func:`~sftc.baselines.kalman_tuning`).
 
 R from the measurement noise and the sensor resolution, ``R = (sigma_v^2 + delta^2 / 12)
 I``; Q from the disturbance and a model-error allowance, ``Q_x = d_rms^2 D_d D_d^T + mu r
 C^+ C^+T + eps I`` and ``Q_s = (rho dt)^2 I`` for the fault's random walk; ``P0 = Q``
-(twice the fault block). See :mod:`sftc.baselines.kalman` for the filters.
+(twice the fault block). See :mod:`sftc.baselines` for the filters.
 
 Nothing defaults to the case study's units: the fault rate is always asked for (no model
 says how fast a sensor fault of the user's plant grows), and the resolution is needed

@@ -1,4 +1,7 @@
-"""Build and run the case study's configurations (:data:`CONFIGURATIONS`)."""
+"""Build and run the case study's configurations.
+
+The names are :data:`sftc.casestudy.CONFIGURATIONS`.
+"""
 
 import numbers
 import warnings
@@ -19,7 +22,7 @@ __all__ = ["build_configuration", "run_configuration", "run_case_study",
 
 
 def build_configuration(name, *, substeps=None):
-    """Build one of :data:`CONFIGURATIONS`.
+    """Build one of :data:`sftc.casestudy.CONFIGURATIONS`.
 
     Examples
     --------

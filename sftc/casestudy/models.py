@@ -11,8 +11,7 @@ import numpy as np
 from ..plants.mmp import DISTURBANCE_FORCE, K_V, X0_MM, MMPPlant
 
 __all__ = ["K_V", "X0_MM", "DISTURBANCE_FORCE", "THRESHOLD", "CONFIGURATIONS",
-           "PAPER_VALUES", "dual_sensor_model", "Configuration", "DUAL_REGION", "RUNS",
-           "MMPPlant"]
+           "PAPER_VALUES", "dual_sensor_model", "Configuration", "DUAL_REGION", "RUNS"]
 
 #: Threshold k of (56) of the case study, in mm: above the drift of the open-loop paper
 #: observer under the paper's disturbance over 15 s (about 0.04 mm), below the smallest
