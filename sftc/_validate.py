@@ -375,3 +375,21 @@ def array_key(a):
         return None
     a = np.asarray(a, float)
     return a.shape, a.tobytes()
+
+
+def nonlinearity_value(out, n, x, u):
+    """A nonlinearity's value ``phi(x, u)`` checked: a finite float vector of length n,
+    else an error naming the nonlinearity, the expected and the found."""
+    try:
+        val = np.asarray(out, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"nonlinearity(x, u) must return a real vector of length {n}; "
+                        f"found {type(out).__name__}") from None
+    if val.shape != (n,):
+        if val.size != n:
+            raise ValueError(f"nonlinearity(x, u) must return a vector of length {n}; "
+                             f"found shape {val.shape}")
+        val = val.reshape(n)
+    if not np.all(np.isfinite(val)):
+        raise ValueError(f"nonlinearity(x, u) returned non-finite values at x={x}, u={u}")
+    return val

@@ -18,6 +18,8 @@ EKF uses when no Jacobian is given; with the loop they give the same numbers.
 
 import numpy as np
 
+from .._validate import nonlinearity_value
+
 __all__ = ["Nonlinearity", "numeric_jacobian", "VECTORIZED"]
 
 #: accepted values of ``vectorized``
@@ -85,14 +87,7 @@ class Nonlinearity:
 
     def __call__(self, x, u):
         """phi at one state, checked: a finite vector of length n."""
-        n = self.n
-        phi = np.asarray(self.fcn(x, u), float).reshape(-1)
-        if phi.shape != (n,):
-            raise ValueError(f"nonlinearity(x, u) must return a vector of length {n}; "
-                             f"found shape {phi.shape}")
-        if not np.all(np.isfinite(phi)):
-            raise ValueError(f"nonlinearity(x, u) returned non-finite values at x={x}")
-        return phi
+        return nonlinearity_value(self.fcn(x, u), self.n, x, u)
 
     def rows(self, X, U):
         """phi at M states: X (M, n), U (M, m) -> (M, n), in one call or a loop."""

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .._validate import check_name
+from .._validate import check_name, nonlinearity_value
 from ._uio import UnknownInputObserver
 
 __all__ = ["LipschitzUIO"]
@@ -57,22 +57,7 @@ class LipschitzUIO(UnknownInputObserver):
         self.Sphi = self.Sigma[:, : self.nplant]
 
     def _phi(self, x, u):
-        n = self.nplant
-        out = self.nonlinearity(x, u)
-        try:
-            val = np.asarray(out, dtype=float)
-        except (TypeError, ValueError):
-            raise TypeError(f"nonlinearity(x, u) must return a real vector of length {n}; "
-                            f"found {type(out).__name__}") from None
-        if val.shape != (n,):
-            if val.size == n:
-                val = val.reshape(n)
-            else:
-                raise ValueError(f"nonlinearity(x, u) must return a vector of length {n}; "
-                                 f"found shape {val.shape}")
-        if not np.all(np.isfinite(val)):
-            raise ValueError(f"nonlinearity(x, u) returned non-finite values at x={x}, u={u}")
-        return val
+        return nonlinearity_value(self.nonlinearity(x, u), self.nplant, x, u)
 
     def _nonlinear_term(self, xhat, u):
         return self.Sphi @ self._phi(xhat[: self.nplant], u)
