@@ -393,3 +393,22 @@ def nonlinearity_value(out, n, x, u):
     if not np.all(np.isfinite(val)):
         raise ValueError(f"nonlinearity(x, u) returned non-finite values at x={x}, u={u}")
     return val
+
+
+def as_intervals(intervals):
+    """``intervals`` as a list of float pairs ``(t_on, t_off)`` with ``t_off > t_on``."""
+    if isinstance(intervals, (str, bytes)) or not hasattr(intervals, "__iter__"):
+        raise TypeError("intervals must be a list of (t_on, t_off) pairs; found "
+                        f"{type(intervals).__name__}")
+    out = []
+    for item in intervals:
+        try:
+            t_on, t_off = (float(v) for v in item)
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"intervals must be a list of (t_on, t_off) pairs; found {item!r}"
+            ) from None
+        if math.isnan(t_on) or math.isnan(t_off) or not t_off > t_on:
+            raise ValueError(f"each interval needs t_off > t_on; found ({t_on}, {t_off})")
+        out.append((t_on, t_off))
+    return out

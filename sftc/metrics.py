@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ._validate import TIME_TOL, as_timepts, as_traj, real
+from ._validate import TIME_TOL, as_intervals, as_timepts, as_traj, real
 
 __all__ = [
     "PAPER_WINDOWS",
@@ -126,24 +126,6 @@ def _alarm(alarm, n_time):
             raise ValueError("alarm must be boolean (or 0/1); found other values")
         arr = arr.astype(bool)
     return arr
-
-
-def _intervals(intervals):
-    if isinstance(intervals, (str, bytes)) or not hasattr(intervals, "__iter__"):
-        raise TypeError("intervals must be a list of (t_on, t_off) pairs; found "
-                        f"{type(intervals).__name__}")
-    out = []
-    for item in intervals:
-        try:
-            t_on, t_off = (float(v) for v in item)
-        except (TypeError, ValueError):
-            raise TypeError(
-                f"intervals must be a list of (t_on, t_off) pairs; found {item!r}"
-            ) from None
-        if math.isnan(t_on) or math.isnan(t_off) or not t_off > t_on:
-            raise ValueError(f"each interval needs t_off > t_on; found ({t_on}, {t_off})")
-        out.append((t_on, t_off))
-    return out
 
 
 def _in_interval(t, t_on, t_off):
@@ -677,7 +659,7 @@ def false_alarm_rate(timepts, alarm, intervals, grace=0.0):
     grace = real("grace", grace, nonneg=True)
     w = _durations(t)
     excluded = np.zeros(t.shape, dtype=bool)
-    for t_on, t_off in _intervals(intervals):
+    for t_on, t_off in as_intervals(intervals):
         excluded |= _in_interval(t, t_on, t_off + grace)
     free = ~excluded
     total = float(np.sum(w[free]))
@@ -716,7 +698,7 @@ def missed_detection(timepts, alarm, intervals):
     t = as_timepts(timepts)
     a = _alarm(alarm, t.shape[0])
     missed = np.zeros(a.shape[:-1], dtype=bool)
-    for t_on, t_off in _intervals(intervals):
+    for t_on, t_off in as_intervals(intervals):
         m = _in_interval(t, t_on, t_off)
         if np.any(m):
             missed |= ~np.any(a[..., m], axis=-1)

@@ -145,8 +145,16 @@ def test_bank_with_an_operating_point(lin):
     np.testing.assert_allclose(a.statistics, d.statistics, rtol=0, atol=1e-9)
     ab.configure(R, 1e-3)
     ab.reset([2.0])
-    est = [ab.correct(y[:, k]) for k in range(1)]
-    assert abs(est[0].xhat[0] - 2.0) < 1e-12  # starts from the absolute level it was given
+    assert abs(ab.correct(y[:, 0]).xhat[0] - 2.0) < 1e-12  # starts from the given level
+    # the real-time split on absolute signals decides what isolate decides
+    ab.reset()
+    g = np.empty_like(a.statistics)
+    for k in range(y.shape[1]):
+        est = ab.correct(y[:, k])
+        g[:, k] = est.g
+        assert est.isolated == a.isolated[k]
+        ab.predict(u[:, k])
+    np.testing.assert_allclose(g, a.statistics, rtol=1e-9, atol=1e-9)
     with pytest.raises(ValueError, match=r"operating_point.y must have length 3 \(as the "
                                          r"bank's model\); found length 2"):
         sftc.design_uio_bank(sys3, region=region, operating_point=lin[1])

@@ -564,11 +564,12 @@ class UIOBank:
             else:
                 Z = self.batch_start(1, np.concatenate([rt_state["x0"], np.zeros(p)])[None],
                                      y[None])
+        rt_state["y"] = y  # as given: predict hands it to batch_advance, which converts
         y = self._dev(y)[0]
         out, pend = self._correct(Z, y[None])
         out[:, :self.nplant] = self._abs_x(out[:, :self.nplant])
         Z["pending"] = pend
-        rt_state["Z"], rt_state["y"] = Z, y
+        rt_state["Z"] = Z
         n = self.nplant
         r = np.stack([y - x[0] @ m.descriptor.C.T for m, x in zip(self.members, pend["xb"])])
         return BankEstimate(out[0, :n], out[0, n:], r, pend["g"][0], bool(pend["alarm"][0]),
@@ -589,10 +590,7 @@ class UIOBank:
                                "correct(y); call correct(y) first")
         m = self.ncontrols
         u = np.zeros(0) if u is None and m == 0 else as_vector("u", u, m)
-        # batch_advance takes absolute signals: the stored y_k is the deviation's
-        y = rt_state["y"] if self.operating_point is None else rt_state["y"] + \
-            self.operating_point.y
-        rt_state["Z"] = self.batch_advance(rt_state["Z"], None, y[None], u[None])
+        rt_state["Z"] = self.batch_advance(rt_state["Z"], None, rt_state["y"][None], u[None])
 
     def _need_detector(self):
         if self.detector_ is None:

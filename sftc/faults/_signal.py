@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import TIME_TOL, as_timepts, as_traj, real
+from .._validate import TIME_TOL, as_intervals, as_timepts, as_traj, real
 
 __all__ = ["FaultSignal"]
 
@@ -106,23 +106,7 @@ class FaultSignal:
                              f"found {values[(values != 0) & (values != 1)][0]}")
         if not isinstance(self.params, dict):
             raise TypeError(f"params must be a dict; found {type(self.params).__name__}")
-        if isinstance(self.intervals, (str, bytes)) or not hasattr(self.intervals,
-                                                                   "__iter__"):
-            raise TypeError("intervals must be a list of (t_on, t_off) pairs; found "
-                            f"{type(self.intervals).__name__}")
-        intervals = []
-        for item in self.intervals:
-            try:
-                t_on, t_off = (float(v) for v in item)
-            except (TypeError, ValueError):
-                raise TypeError(
-                    f"intervals must be a list of (t_on, t_off) pairs; found {item!r}"
-                ) from None
-            if not t_off > t_on:
-                raise ValueError(
-                    f"each interval needs t_off > t_on; found ({t_on}, {t_off})"
-                )
-            intervals.append((t_on, t_off))
+        intervals = as_intervals(self.intervals)
         object.__setattr__(self, "intervals", intervals)
         object.__setattr__(self, "params", dict(self.params))
 
