@@ -15,9 +15,10 @@ Three questions, three answers:
    region and the joint GLR's window and false-alarm rate gives the **margins**: at the
    usual region D(0.5, 0.45) a bias on sensor 0 must exceed about 2 mm.
 3. *Which design does better?* ``design_uio_bank(..., objective="isolation")`` compares
-   certified designs over pole regions by their worst pair's fault-to-noise gap, and picks
-   a slow region matched to the plant: the margin drops below 1 mm, and the 1.5 mm bias is
-   isolated and compensated.
+   certified designs over pole regions and, within each, over the gain (the LMIs' and
+   regional Riccati gains) by their worst pair's fault-to-noise gap, and picks a slow
+   region matched to the plant with slow gains: the margin drops to about 0.2 mm, and the
+   1.5 mm bias is isolated and compensated.
 
 The comparison of the bank's tests (per-member chi2 and CUSUM, and the joint GLR of every
 member's residual and fault estimate) runs in the closed loop; the loop compensates only a

@@ -179,8 +179,17 @@ def test_bad_input(tanks, fast):
     with pytest.raises(ValueError, match="at least two hypotheses"):
         sftc.design_uio_bank(tanks, [np.eye(4)[:, :1]], objective="isolation",
                              noise_cov=1e-6)
-    with pytest.raises(ValueError, match="candidates .* without it"):
+    with pytest.raises(ValueError, match="candidates and gain_weights .* without it"):
         sftc.design_uio_bank(tanks, region=FAST, candidates=[FAST])
+    with pytest.raises(ValueError, match="candidates and gain_weights .* without it"):
+        sftc.design_uio_bank(tanks, region=FAST, gain_weights=[1.0])
+    with pytest.raises(ValueError, match=r"gain_weights must be positive and finite; "
+                                         r"found \[-1.0\]"):
+        sftc.design_uio_bank(tanks, objective="isolation", noise_cov=1e-6,
+                             gain_weights=[1.0, -1.0])
+    with pytest.raises(TypeError, match="gain_weights must be a sequence"):
+        sftc.design_uio_bank(tanks, objective="isolation", noise_cov=1e-6,
+                             gain_weights="small")
     with pytest.raises(TypeError, match="candidates must be a list of regions"):
         sftc.design_uio_bank(tanks, objective="isolation", noise_cov=1e-6, candidates=3)
     with pytest.raises(TypeError, match="region must be an sftc.Disk"):
@@ -195,3 +204,82 @@ def test_bad_input(tanks, fast):
         fault_to_noise_gap(fast, 1e-6, disturbance_cov=1.0)
     with pytest.raises(ValueError, match="noise_cov"):
         fault_to_noise_gap(fast, -1.0)
+
+
+# ---------------------------------------------------------------- the search over the gain
+def test_riccati_gain_is_the_kalman_gain_of_the_shifted_dynamics(fast):
+    """The gain of sftc.bank._gains against an independent oracle: the Riccati recursion
+    of the time-varying Kalman predictor of (A_s, C) iterated to its fixed point (not
+    scipy's Schur solver), for two weights; then its poles lie in the disk."""
+    from sftc.bank._gains import riccati_gain
+    from sftc.lmi.scaling import diagonal_scaling
+
+    m, R = fast.members[0], TANK_NOISE * np.eye(4)
+    SA, C = m.SA, m.descriptor.C
+    As = (SA - FAST.center * np.eye(SA.shape[0])) / FAST.radius
+    d = np.diag(diagonal_scaling(SA, C))
+    for w in (1.0, 1e-2):
+        Q = w * TANK_NOISE * np.diag(d ** 2)
+        X = Q.copy()
+        for _ in range(20000):
+            K = As @ X @ C.T @ np.linalg.inv(C @ X @ C.T + R)
+            X_new = As @ X @ As.T - K @ C @ X @ As.T + Q
+            if np.allclose(X_new, X, rtol=1e-13, atol=0):
+                break
+            X = X_new
+        K = As @ X @ C.T @ np.linalg.inv(C @ X @ C.T + R)
+        L1 = riccati_gain(m, FAST, R, w)
+        # both are the fixed point of the same recursion; the iteration stops at 1e-13
+        # relative change of X, and the gain is well conditioned in X here
+        assert np.allclose(L1, FAST.radius * K, rtol=1e-8, atol=1e-12 * np.abs(L1).max())
+        assert FAST.contains(np.linalg.eigvals(SA - L1 @ C)).all()
+
+
+def test_gain_search_beats_the_regions_alone(tanks, chosen):
+    """Searching the gain too (issue 24, item 2: "over regions and, where free, the
+    gain") finds a larger worst-pair gap than the regions with the LMIs' gains, and every
+    member it returns is certified with its poles in the region."""
+    regions_only = sftc.design_uio_bank(tanks, objective="isolation", noise_cov=TANK_NOISE,
+                                        gain_weights=())
+    search = chosen.design_search
+    assert all(g == "lmi" for c in regions_only.design_search.candidates for g in c.gains)
+    # the slow plant: the minimum-energy Riccati gains (poles as slow as the disk allows)
+    # more than double the gap of the LMIs' gains at the best region
+    assert chosen.fault_to_noise_gap.overall > 2 * regions_only.fault_to_noise_gap.overall
+    chosen_c = search.candidates[search.chosen]
+    assert any(g.startswith("riccati(") for g in chosen_c.gains)
+    for c in search.candidates:
+        # the LMIs' gain is among those compared, member by member
+        assert c.gap >= c.lmi_gap * (1 - 1e-9)
+    for m in chosen.members:
+        assert m.certificate.ok
+        assert sftc.certify(m, region=search.region).ok
+        assert search.region.contains(m.poles()).all()
+    assert "LMI gains" in str(search)
+
+
+def test_gain_search_on_the_fully_measured_quadruple_tank():
+    """The plant of the literature (Johansson 2000, C = k_c I, 0.01 V noise): the LMIs'
+    gains tell its sensors apart poorly at every certified region; the Riccati gains of
+    the same regions lift the worst pair's gap several fold."""
+    from test_multiloop import quadruple_tank
+
+    P = quadruple_tank()
+    kw = dict(objective="isolation", noise_cov=1e-4,
+              candidates=[sftc.Disk(0.9, 0.09), sftc.Disk(0.95, 0.045)])
+    both = sftc.design_uio_bank(P, **kw)
+    regions = sftc.design_uio_bank(P, gain_weights=(), **kw)
+    assert both.fault_to_noise_gap.overall > 3 * regions.fault_to_noise_gap.overall
+    assert all(m.certificate.ok for m in both.members)
+
+
+def test_the_gain_is_not_searched_where_the_lmi_certifies_more():
+    """With a disturbance, only the LMIs' gain carries the bound gamma of (31): the search
+    keeps it and says why."""
+    sys, Dd = triplex_model()
+    bank = sftc.design_uio_bank(sys, Dd=Dd, objective="isolation", noise_cov=NOISE_STD ** 2,
+                                candidates=[FAST])
+    c = bank.design_search.candidates[0]
+    assert c.gains == ("lmi",) * 3 and "gamma" in c.gain_note
+    assert c.gap == c.lmi_gap
+    assert all(m.certificate.gamma is not None for m in bank.members)

@@ -10,12 +10,14 @@ hypotheses can be told apart at all, is :func:`sftc.isolability`
 
 Every design reports ``bank.fault_to_noise_gap`` (:func:`fault_to_noise_gap`: per pair,
 the fault sensitivity ``H_-`` over the noise gain H_inf); ``objective="isolation"`` chooses
-the candidate region that maximises the worst pair's gap (:class:`DesignSearch`). The
+the candidate region, and per member the gain (the LMIs' or a regional Riccati gain of
+``_gains``), that maximise the worst pair's gap (:class:`DesignSearch`). The
 joint GLR (``test="glr"``) and the isolation margins of :func:`isolability` are
 :mod:`sftc.bank.joint`.
 
 The package: ``_uiobank`` (:class:`UIOBank`, :class:`BankEstimate`), ``_detector`` (the
-bank's test and its control-system form), ``_design`` (:func:`design_uio_bank`), ``_gap``
+bank's test and its control-system form), ``_design`` (:func:`design_uio_bank`), ``_gains`` (the
+regional Riccati gains it compares with the LMIs'), ``_gap``
 (:func:`fault_to_noise_gap`), ``joint`` (the joint GLR) and ``_margin``
 (:func:`isolability`).
 """

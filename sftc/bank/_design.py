@@ -1,10 +1,11 @@
 """The design of a UIO bank, one certified member per hypothesis: see :mod:`sftc.bank`.
 
 :func:`design_uio_bank` designs every member by :func:`sftc.design_uio` at one region, or,
-with ``objective="isolation"``, at each candidate region (fast to slow disks) and keeps
-the certified bank whose worst pair's fault-to-noise gap (:mod:`sftc.bank._gap`) is the
-largest. Departure from the issue's wording: the gain is not searched (see the Notes of
-:func:`design_uio_bank`).
+with ``objective="isolation"``, at each candidate region (fast to slow disks) and, within
+each, over the LMIs' gain and the regional Riccati gains of :mod:`sftc.bank._gains`, and
+keeps the certified bank whose worst pair's fault-to-noise gap (:mod:`sftc.bank._gap`) is
+the largest. The gap of pair (i, j) depends on member i alone, so the gain is chosen per
+member and the region for the bank (see the Notes of :func:`design_uio_bank`).
 """
 
 from dataclasses import dataclass
@@ -15,10 +16,12 @@ from ..descriptor import check_sys
 from ..exceptions import InfeasibleDesignError, UIODesignError, UIOExistenceError
 from ..isolation import check_hypotheses, structural_isolability
 from ..regions import Disk, check_region
+from ._gains import GAIN_WEIGHTS, check_weights, fixed_gain_reason, riccati_members
 from ._gap import fault_to_noise_gap
 from ._uiobank import UIOBank
 
-__all__ = ["design_uio_bank", "DesignCandidate", "DesignSearch", "ISOLATION_CANDIDATES"]
+__all__ = ["design_uio_bank", "DesignCandidate", "DesignSearch", "ISOLATION_CANDIDATES",
+           "GAIN_WEIGHTS"]
 
 #: the default candidates of objective="isolation": Disk(1 - s, 0.9 s), from the fast
 #: Disk(0.5, 0.45) (poles in [0.05, 0.95]) to the slow Disk(0.998, 0.0018) (poles in
@@ -46,15 +49,27 @@ class DesignCandidate:
     certified : bool
         Every member designed and its certificate verified.
     gap : float
-        The worst pair's gap (``FaultToNoiseGap.overall``; nan when not certified).
+        The worst pair's gap (``FaultToNoiseGap.overall``; nan when not certified) with
+        each member's best certified gain.
     reason : str
         Why the candidate was skipped ("" when certified).
+    lmi_gap : float
+        The worst pair's gap with the LMIs' gains (nan when not certified).
+    gains : tuple of str
+        Each member's chosen gain: ``"lmi"`` or ``"riccati(w)"``
+        (``sftc.bank._gains``); empty when not certified.
+    gain_note : str
+        Why the gain was not searched (a disturbance, a Lipschitz design, a region not
+        a disk), or which Riccati gains could not be certified; "" otherwise.
     """
 
     region: object
     certified: bool
     gap: float
     reason: str = ""
+    lmi_gap: float = float("nan")
+    gains: tuple = ()
+    gain_note: str = ""
 
 
 @dataclass(frozen=True)
@@ -91,7 +106,12 @@ class DesignSearch:
         lines = ["design search (objective='isolation'): worst-pair fault-to-noise gap"]
         for k, c in enumerate(self.candidates):
             mark = "*" if k == self.chosen else " "
-            val = f"{c.gap:.4g}" if c.certified else f"skipped: {c.reason}"
+            if c.certified:
+                kinds = sorted(set(c.gains), key=c.gains.index)
+                per = ", ".join(f"{g} x{c.gains.count(g)}" for g in kinds)
+                val = f"{c.gap:.4g} (LMI gains {c.lmi_gap:.4g}; gains {per})"
+            else:
+                val = f"skipped: {c.reason}"
             lines.append(f" {mark} {c.region}: {val}")
         return "\n".join(lines)
 
@@ -132,8 +152,38 @@ def _check_candidates(candidates):
     return out
 
 
-def _search(sys, hyps, Dd, report, options, candidates, gap_args, operating_point):
-    """The certified bank of largest worst-pair gap over ``candidates``."""
+def _best_gains(sys, hyps, Dd, members, lmi_member_gaps, region, report, options, gap_args,
+                weights):
+    """Each member's gain of largest worst gap: the LMIs' or a regional Riccati gain.
+
+    Returns ``(members, gains, note)``. The gap of pair (i, j) depends on member i alone
+    (F4), so the members are chosen one by one; of gaps equal to 1e-6 relative the
+    LMIs' gain, then the smaller weight, is kept.
+    """
+    from ..residuals import check_noise_cov
+
+    note = fixed_gain_reason(region, Dd, options)
+    gains = ["lmi"] * len(members)
+    if note or not weights:
+        return members, tuple(gains), note
+    R = check_noise_cov(gap_args["noise_cov"], sys.noutputs)
+    best = list(members)
+    score = np.array(lmi_member_gaps, float)
+    dropped = []
+    for w in weights:
+        obs, reasons = riccati_members(sys, hyps, members, region, R, w, options)
+        dropped += [f"w={w:g} {r}" for r in reasons if r]
+        trial = [o if o is not None else m for o, m in zip(obs, members)]
+        g = fault_to_noise_gap(UIOBank(trial, hyps, report), **gap_args).member
+        for i, o in enumerate(obs):
+            if o is not None and g[i] > score[i] * (1 + _TIE_RTOL):
+                best[i], score[i], gains[i] = o, g[i], f"riccati({w:g})"
+    return best, tuple(gains), "; ".join(dropped)
+
+
+def _search(sys, hyps, Dd, report, options, candidates, gap_args, operating_point,
+            weights=GAIN_WEIGHTS):
+    """The certified bank of largest worst-pair gap over ``candidates`` and the gains."""
     tried, best = [], None
     for region in candidates:
         try:
@@ -147,9 +197,14 @@ def _search(sys, hyps, Dd, report, options, candidates, gap_args, operating_poin
             tried.append(DesignCandidate(region, False, float("nan"),
                                          f"certificate of members {failed} fails"))
             continue
-        bank = UIOBank(members, hyps, report, operating_point=operating_point)
-        gap = fault_to_noise_gap(bank, **gap_args)
-        tried.append(DesignCandidate(region, True, gap.overall))
+        gap = fault_to_noise_gap(UIOBank(members, hyps, report), **gap_args)
+        lmi_gap = gap.overall
+        members, gains, note = _best_gains(sys, hyps, Dd, members, gap.member, region,
+                                           report, options, gap_args, weights)
+        if any(g != "lmi" for g in gains):
+            gap = fault_to_noise_gap(UIOBank(members, hyps, report), **gap_args)
+        tried.append(DesignCandidate(region, True, gap.overall, lmi_gap=lmi_gap,
+                                     gains=gains, gain_note=note))
         if best is None or gap.overall > best[1].overall * (1 + _TIE_RTOL):
             best = (len(tried) - 1, gap, members)
     if best is None:
@@ -163,7 +218,7 @@ def _search(sys, hyps, Dd, report, options, candidates, gap_args, operating_poin
 
 def design_uio_bank(sys, Fs_list=None, Dd=None, *, region=None, operating_point=None,
                     objective=None, noise_cov=None, band=None, disturbance_cov=None,
-                    candidates=None, **options):
+                    candidates=None, gain_weights=None, **options):
     """Design a bank of certified UIOs, one per sensor-fault hypothesis.
 
     Parameters
@@ -195,6 +250,10 @@ def design_uio_bank(sys, Fs_list=None, Dd=None, *, region=None, operating_point=
         The regions ``objective="isolation"`` tries; default
         ``ISOLATION_CANDIDATES`` (ten disks ``Disk(1 - s, 0.9 s)`` from
         ``Disk(0.5, 0.45)`` to ``Disk(0.998, 0.0018)``).
+    gain_weights : sequence of float, optional
+        With ``objective="isolation"``: the weights w of the regional Riccati gains
+        tried in every region besides the LMIs' (``sftc.bank._gains``); default
+        ``GAIN_WEIGHTS``; ``()`` searches the regions only.
     **options
         Passed to :func:`sftc.design_uio` (``gamma``, ``backend``, ``solver``, ``margin``,
         ``max_iters``, ``time_limit``, ...): the solver budgets hold per solve, for
@@ -222,13 +281,21 @@ def design_uio_bank(sys, Fs_list=None, Dd=None, *, region=None, operating_point=
 
     Notes
     -----
-    The search is over the pole region only. The gain is not searched: within a region
-    the LMIs (31)-(32) pick the gain (the largest margin, or the smallest gamma), and
-    maximising the ``H_-/H_inf`` ratio over the gain is not a convex problem (the LMI
-    formulations of ``H_-/H_inf`` design give sufficient conditions on a bound, not the
-    ratio of the designed observer), so no certified optimum over the gain is claimed.
-    ``region=`` with ``objective="isolation"`` is refused rather than interpreted:
-    give the regions to compare as ``candidates=``.
+    The search is over the pole region and, within each disk, over the gain. The gap of
+    pair (i, j) depends on member i alone, so each member keeps, of the LMIs' gain and
+    the regional Riccati gains at ``gain_weights`` (``sftc.bank._gains``: the
+    stationary Kalman gains of the disk-shifted error dynamics, weighted by R, each
+    certified as :func:`sftc.observer_from_gain` certifies a gain), the one of largest
+    worst gap; the bank's region is the candidate of largest worst-pair gap. The gain
+    is searched over this family, not optimised: maximising the ``H_-/H_inf`` ratio
+    over all gains is not a convex problem (the LMI formulations of ``H_-/H_inf``
+    design give sufficient conditions on a bound, not the ratio of the designed
+    observer), so no optimum over the gain is claimed. It is not searched where only
+    the LMIs' gain carries what the design certifies: with ``Dd`` (the bound gamma of
+    (31)), with a Lipschitz design (45), in a region that is not a disk
+    (``DesignCandidate.gain_note`` says so). ``region=`` with ``objective="isolation"``
+    is refused rather than interpreted: give the regions to compare as
+    ``candidates=``.
 
     Examples
     --------
@@ -271,11 +338,11 @@ def design_uio_bank(sys, Fs_list=None, Dd=None, *, region=None, operating_point=
                              f"apart; found {len(hyps)}")
         members, gap, search = _search(sys, hyps, Dd, report, options,
                                        _check_candidates(candidates), gap_args,
-                                       operating_point)
+                                       operating_point, check_weights(gain_weights))
     else:
-        if candidates is not None:
-            raise ValueError("candidates are the regions of objective='isolation'; found "
-                             "candidates without it (give region= for one design)")
+        if candidates is not None or gain_weights is not None:
+            raise ValueError("candidates and gain_weights belong to objective='isolation'; "
+                             "found them without it (give region= for one design)")
         members = _design_members(sys, hyps, Dd, region, report, options)
         gap = fault_to_noise_gap(UIOBank(members, hyps, report), **gap_args)
         search = None

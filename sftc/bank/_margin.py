@@ -189,6 +189,7 @@ def _margin_advice(report, bank, noise_cov, disturbance_cov, false_alarm, ramps)
             f"from i): {pairs}. A window of {4 * report.window} samples gives "
             f"{M4[i, j]:.3g} for ({i}, {j}) (slower isolation); a pole region matched to "
             "the plant's slow modes often gives much more (design_uio_bank(..., "
-            "objective='isolation', noise_cov=R) searches the regions); a sensor that "
+            "objective='isolation', noise_cov=R) searches the regions and the gains); "
+            "a sensor that "
             f"sees the difference between hypotheses {i} and {j} directly (another "
             "quantity, or one not on the same slow mode) removes the confusion.")
