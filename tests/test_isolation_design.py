@@ -256,6 +256,7 @@ def test_gain_search_beats_the_regions_alone(tanks, chosen):
         assert sftc.certify(m, region=search.region).ok
         assert search.region.contains(m.poles()).all()
     assert "LMI gains" in str(search)
+    _assert_joint_margins_regular(tanks, chosen, TANK_NOISE)
 
 
 def test_gain_search_on_the_fully_measured_quadruple_tank():
@@ -271,6 +272,18 @@ def test_gain_search_on_the_fully_measured_quadruple_tank():
     regions = sftc.design_uio_bank(P, gain_weights=(), **kw)
     assert both.fault_to_noise_gap.overall > 3 * regions.fault_to_noise_gap.overall
     assert all(m.certificate.ok for m in both.members)
+    _assert_joint_margins_regular(P, both, 1e-4)
+
+
+def _assert_joint_margins_regular(sys, bank, R):
+    """The design for isolation keeps the joint GLR (the loop's decision) working: every
+    hypothesis isolable from a fault under the library's own 'poor margin' mark of 10
+    noise std (window 50, false alarm 1e-3). Slower gains (w -> 0) break this: the
+    joint signal's window covariance turns numerically singular (sftc.bank._gains)."""
+    from sftc.bank._margin import POOR_MARGIN_STD
+
+    rep = sftc.isolability(sys, noise_cov=R, bank=bank, window=50, false_alarm=1e-3)
+    assert np.all(rep.min_isolable_fault < POOR_MARGIN_STD * np.sqrt(R))
 
 
 def test_the_gain_is_not_searched_where_the_lmi_certifies_more():

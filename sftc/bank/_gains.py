@@ -29,6 +29,17 @@ observer the disk allows, the smallest noise gain. Large w gives fast poles. Slo
 observers average the noise; the gap is a ratio of DC fault gain over noise gain, so on
 slow plants the small weights win (``tests/test_isolation_design.py``).
 
+The smallest weight tried is 1e-3, not the limit. As w -> 0 the members' fault
+estimates stop responding to the noise at all: the joint signal of the joint GLR
+(:mod:`sftc.bank.joint`) gets a numerically singular window covariance (on the fully
+measured quadruple tank at ``Disk(0.95, 0.045)``: rank 4 of 20 at w = 1e-6, 6 at 1e-4),
+its whitener keeps only the directions above 1e-9 of the largest variance, and what is
+left no longer tells some hypotheses apart (smallest isolable fault, window 50: 4e13
+noise std at w = 1e-6; at ``Disk(0.97, 0.027)`` 3e4 std at w = 1e-4). At w >= 1e-3 the
+margins are regular at every default candidate region of both tank plants (0.1-2.3
+std), and the gap is within 4 % of its w -> 0 limit (three-tank 797.1 against 826.1,
+quadruple tank 99.5 against 100).
+
 Every gain is certified exactly as a given gain is (:func:`sftc.observer_from_gain`: the
 disk's Lyapunov matrix, (32) with margin, the poles in the region); one that fails is
 dropped, not returned. Departure from the paper: the paper designs the gain by the LMIs
@@ -47,10 +58,10 @@ from ..regions import Disk
 __all__ = ["GAIN_WEIGHTS", "riccati_gain", "fixed_gain_reason", "riccati_members",
            "check_weights"]
 
-#: the weights w of the Riccati gains tried at every region: from the minimum-energy
-#: (slowest) gain to one as fast as the LMIs' (on the plants of the tests the gap is
-#: within 1e-4 relative of its w -> 0 limit at 1e-8, and near the LMIs' at 1)
-GAIN_WEIGHTS = (1e-8, 1e-2, 1.0)
+#: the weights w of the Riccati gains tried at every region: from nearly the
+#: minimum-energy (slowest) gain to one about as fast as the LMIs' (module docstring on
+#: why not smaller than 1e-4)
+GAIN_WEIGHTS = (1e-3, 1e-2, 1.0)
 
 
 def check_weights(weights):
