@@ -343,6 +343,53 @@ def plot_trajectories(results, campaign, example_seed=0):
     return fig
 
 
+def _boxes(ax, data, positions, colors, width=0.7):
+    """Box plots of ``data`` (a list of samples) at ``positions`` on ``ax`` (internal).
+
+    Those of ``ax.boxplot(data, positions=positions, widths=width, patch_artist=True,
+    flierprops={"markersize": 2})`` with the box faces in ``colors`` at alpha 0.6: its
+    statistics (:func:`matplotlib.cbook.boxplot_stats`, whiskers at 1.5 IQR), its
+    styles (rcParams ``boxplot.*``) and x range, drawn as one collection per kind (boxes,
+    whiskers and caps, medians, fliers) instead of six artists per box: with 70 boxes
+    a figure, the artists' creation and drawing were most of the plots' time. A sample
+    without a finite value draws no box (as ``boxplot`` draws NaN lines).
+    """
+    import matplotlib as mpl
+    import numpy as np
+    from matplotlib import cbook
+    from matplotlib.collections import LineCollection, PolyCollection
+
+    rc = mpl.rcParams
+    boxes, faces, whiskers, medians, fx, fy = [], [], [], [], [], []
+    for st, x, c in zip(cbook.boxplot_stats(data), positions, colors):
+        if not np.isfinite(st["med"]):
+            continue
+        lo, hi, cap = x - width / 2, x + width / 2, width / 4  # caps: half the box
+        boxes.append([(lo, st["q1"]), (hi, st["q1"]), (hi, st["q3"]), (lo, st["q3"])])
+        faces.append(c)
+        whiskers += [[(x, st["q1"]), (x, st["whislo"])], [(x, st["q3"]), (x, st["whishi"])],
+                     [(x - cap, st["whislo"]), (x + cap, st["whislo"])],
+                     [(x - cap, st["whishi"]), (x + cap, st["whishi"])]]
+        medians.append([(lo, st["med"]), (hi, st["med"])])
+        fx += [x] * len(st["fliers"])
+        fy += list(st["fliers"])
+    z = mpl.lines.Line2D.zorder  # boxplot's: boxes at the lines' zorder, the rest above
+    ax.add_collection(PolyCollection(
+        boxes, facecolors=faces, edgecolors=rc["boxplot.boxprops.color"],
+        linewidths=rc["boxplot.boxprops.linewidth"], alpha=0.6, zorder=z))
+    ax.add_collection(LineCollection(
+        whiskers, colors=rc["boxplot.whiskerprops.color"],
+        linewidths=rc["boxplot.whiskerprops.linewidth"], zorder=z + 0.1))
+    ax.add_collection(LineCollection(
+        medians, colors=rc["boxplot.medianprops.color"],
+        linewidths=rc["boxplot.medianprops.linewidth"], zorder=z + 0.1))
+    ax.plot(fx, fy, linestyle="none", marker=rc["boxplot.flierprops.marker"],
+            markersize=2, markerfacecolor=rc["boxplot.flierprops.markerfacecolor"],
+            markeredgecolor=rc["boxplot.flierprops.markeredgecolor"], zorder=z + 0.1)
+    ax.set_xlim(min(positions) - 0.5, max(positions) + 0.5)  # boxplot's x range
+    ax.autoscale_view(scalex=False)
+
+
 def write_plots(results, campaign, outdir, example_seed=0):
     """Box plots of fault RMSE and delay; example trajectories.
 
@@ -395,11 +442,7 @@ def write_plots(results, campaign, outdir, example_seed=0):
                     data.append(by.get((cfg, e, f)) or [np.nan])
                     pos.append(i * (len(ests) + 1) + j)
                     cols.append(colors.get(e, "C3"))
-            bp = ax.boxplot(data, positions=pos, widths=0.7, patch_artist=True,
-                            showfliers=True, flierprops={"markersize": 2})
-            for patch, c in zip(bp["boxes"], cols):
-                patch.set_facecolor(c)
-                patch.set_alpha(0.6)
+            _boxes(ax, data, pos, cols)
             centers = [i * (len(ests) + 1) + (len(ests) - 1) / 2 for i in range(len(faults))]
             ax.set_xticks(centers, faults, fontsize=8)
             if metric == "detection_delay":  # many detections within the first sample

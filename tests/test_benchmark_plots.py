@@ -93,3 +93,46 @@ def test_keep_signals_must_name_runs_of_the_campaign():
         run_campaign(c, progress=False, keep_signals=[("dual-sensor", "ekf", "bias", 0)])
     with pytest.raises(ValueError, match="keep_signals.*found 'dual-sensor'"):
         run_campaign(c, progress=False, keep_signals=["dual-sensor"])
+
+
+def test_the_box_collections_draw_what_boxplot_draws():
+    """sftc.benchmark._boxes against matplotlib's own ax.boxplot (the oracle): the same
+    box corners, whisker and cap segments, medians and fliers, to the last bit (both
+    take matplotlib.cbook.boxplot_stats' numbers), the same x range; a NaN-only sample
+    draws nothing."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sftc.benchmark import _boxes
+
+    rng = np.random.default_rng(7)
+    data = [rng.lognormal(size=n) for n in (1, 5, 40)] + [[np.nan]] + [
+        np.r_[rng.normal(size=30), 25.0]]  # one sample with a flier
+    pos = [0, 1, 3, 4, 6]
+    fig, (ax, ref) = plt.subplots(2)
+    _boxes(ax, data, pos, ["C0", "C1", "C2", "C3", "C4"])
+    bp = ref.boxplot(data, positions=pos, widths=0.7, patch_artist=True,
+                     flierprops={"markersize": 2})
+    boxes, whiskers, medians = ax.collections
+    drawn = [i for i, d in enumerate(data) if np.isfinite(d).any()]
+    assert len(boxes.get_paths()) == len(drawn) == 4
+    for k, i in enumerate(drawn):
+        # boxplot's box path: the rectangle's 4 corners (closed: first point again)
+        want = bp["boxes"][i].get_path().vertices[:4]
+        got = boxes.get_paths()[k].vertices[:4]
+        assert {tuple(v) for v in got} == {tuple(v) for v in want}
+        segs = [np.asarray(s) for s in whiskers.get_segments()[4 * k:4 * k + 4]]
+        for seg, line in zip(segs, bp["whiskers"][2 * i:2 * i + 2] + bp["caps"][2 * i:2 * i + 2]):
+            np.testing.assert_array_equal(seg, np.c_[line.get_xdata(), line.get_ydata()])
+        med = bp["medians"][i]
+        np.testing.assert_array_equal(np.asarray(medians.get_segments()[k]),
+                                      np.c_[med.get_xdata(), med.get_ydata()])
+    fliers = ax.get_lines()[0]
+    np.testing.assert_array_equal(fliers.get_ydata(), np.concatenate(
+        [bp["fliers"][i].get_ydata() for i in drawn]))
+    assert fliers.get_ydata().tolist().count(25.0) == 1
+    assert ax.get_xlim() == ref.get_xlim()
+    np.testing.assert_allclose(boxes.get_facecolors()[:, 3], 0.6)
+    plt.close(fig)
