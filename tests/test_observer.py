@@ -278,3 +278,24 @@ def test_correct_returns_the_residuals_and_refuses_misuse(obs):
     with_d = sftc.design_uio(D, Fs=[[1.0], [0.0]], region=sftc.Disk(0.0, 0.6))
     with pytest.raises(ValueError, match=r"feedthrough from u \(D = 0\).*use step\(y, u\)"):
         with_d.correct([1.0, 0.0])
+
+
+def test_batch_steps_are_those_of_the_matrices_bitwise(obs):
+    """batch_correct / batch_advance (with their cached contiguous transposes and in-place
+    sums) give the numbers of (19) written with the matrices' transposed views, bitwise
+    (the campaigns' metrics of the UIO must not change), and see a rebound matrix."""
+    rng = np.random.default_rng(3)
+    nz, p = obs.H.shape
+    C = obs.descriptor.C
+    for trial in range(200):
+        N = int(rng.integers(1, 40))
+        scale = 10.0 ** rng.uniform(-6, 3)
+        Z, y = rng.normal(size=(N, nz)) * scale, rng.normal(size=(N, p))
+        u = rng.normal(size=(N, obs.ncontrols))
+        want = (Z @ obs.SA.T - (Z @ C.T) @ obs.L1.T) + u @ obs.SB.T + y @ obs.L.T
+        assert np.array_equal(obs.batch_advance(Z, Z, y, u), want)
+        assert np.array_equal(obs.batch_correct(Z, y), Z + y @ obs.H.T)
+    other = sftc.UnknownInputObserver(obs.descriptor, obs.L1, obs.H)
+    other.batch_correct(Z, y)  # caches its transposes
+    other.H = 2.0 * obs.H
+    assert np.array_equal(other.batch_correct(Z, y), Z + y @ (2.0 * obs.H).T)

@@ -48,12 +48,17 @@ def configuration(name, substeps=None):
 
 
 class _Timed:
-    """Proxy timing an estimator's batch calls (internal)."""
+    """Proxy timing an estimator's batch calls (internal).
+
+    The estimator's bound methods and the clock are looked up once: per step the proxy
+    adds two calls of the clock around each of the two calls it times, and nothing else.
+    """
 
     def __init__(self, est):
         self._est = est
         self.seconds = 0.0
         self.steps = 0
+        self._correct, self._advance = est.batch_correct, est.batch_advance
 
     def __getattr__(self, name):
         return getattr(self._est, name)
@@ -61,17 +66,17 @@ class _Timed:
     def batch_start(self, N, xbar0, y0):
         return self._est.batch_start(N, xbar0, y0)
 
-    def batch_correct(self, state, y):
-        t0 = time.perf_counter()
-        out = self._est.batch_correct(state, y)
-        self.seconds += time.perf_counter() - t0
+    def batch_correct(self, state, y, _clock=time.perf_counter):
+        t0 = _clock()
+        out = self._correct(state, y)
+        self.seconds += _clock() - t0
         self.steps += 1
         return out
 
-    def batch_advance(self, state, xhat, y, u):
-        t0 = time.perf_counter()
-        out = self._est.batch_advance(state, xhat, y, u)
-        self.seconds += time.perf_counter() - t0
+    def batch_advance(self, state, xhat, y, u, _clock=time.perf_counter):
+        t0 = _clock()
+        out = self._advance(state, xhat, y, u)
+        self.seconds += _clock() - t0
         return out
 
 
