@@ -281,8 +281,7 @@ def test_correct_returns_the_residuals_and_refuses_misuse(obs):
 
 
 def test_batch_steps_are_those_of_the_matrices_bitwise(obs):
-    """batch_correct / batch_advance (with their cached contiguous transposes and in-place
-    sums) give the numbers of (19) written with the matrices' transposed views, bitwise
+    """batch_correct / batch_advance (with its cached contiguous transposes) give the numbers of (19) written with the matrices' transposed views, bitwise
     (the campaigns' metrics of the UIO must not change), and see a rebound matrix."""
     rng = np.random.default_rng(3)
     nz, p = obs.H.shape
@@ -296,6 +295,7 @@ def test_batch_steps_are_those_of_the_matrices_bitwise(obs):
         assert np.array_equal(obs.batch_advance(Z, Z, y, u), want)
         assert np.array_equal(obs.batch_correct(Z, y), Z + y @ obs.H.T)
     other = sftc.UnknownInputObserver(obs.descriptor, obs.L1, obs.H)
-    other.batch_correct(Z, y)  # caches its transposes
-    other.H = 2.0 * obs.H
-    assert np.array_equal(other.batch_correct(Z, y), Z + y @ (2.0 * obs.H).T)
+    other.batch_advance(Z, Z, y, u)  # caches its transposes
+    other.L = 2.0 * obs.L
+    assert np.array_equal(other.batch_advance(Z, Z, y, u), (
+        Z @ obs.SA.T - (Z @ C.T) @ obs.L1.T) + u @ obs.SB.T + y @ (2.0 * obs.L).T)

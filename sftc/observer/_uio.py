@@ -334,10 +334,9 @@ class UnknownInputObserver:
         >>> obs.batch_correct(np.zeros((1, 2)), np.array([[1.2, 1.0]]))  # H y
         array([[0. , 1.2]])
         """
-        HT = self._batch_matrices()[0]
         if self._op is None:
-            return Z + y @ HT
-        return Z + (y - self._op[0]) @ HT + self._op[2]
+            return Z + y @ self.H.T
+        return Z + (y - self._op[0]) @ self.H.T + self._op[2]
 
     def batch_advance(self, Z, xhat, y, u):
         """Next observer states ``z_{k+1} = F z_k + Sigma B u_k + L y_k`` (19).
@@ -364,30 +363,14 @@ class UnknownInputObserver:
         return self._batch_advance(Z, xhat, y, u)
 
     def _batch_advance(self, Z, xhat, y, u):
-        """:meth:`batch_advance` in the model's deviation coordinates."""
-        _, SAT, CT, L1T, SBT, LT = self._batch_matrices()
-        out = Z @ SAT
-        out -= (Z @ CT) @ L1T  # in place: the same operations, fewer temporaries
-        out += u @ SBT
-        out += y @ LT
-        return out
-
-    def _batch_matrices(self):
-        """``(H^T, (Sigma A)^T, C^T, L1^T, (Sigma B)^T, L^T)`` as C-contiguous arrays, for
-        the batch steps (internal).
-
-        Made once and kept while the matrices are the same objects (they are public
-        attributes: one rebound is seen on the next step). A contiguous copy of the
-        transpose gives the products the numbers of the transposed view (the tests
-        compare them bitwise) without the per-call set-up of a strided operand.
-        """
-        H, SA, C, L1, SB, L = mats = (self.H, self.SA, self.descriptor.C, self.L1,
-                                      self.SB, self.L)
+        """:meth:`batch_advance` in the model's deviation coordinates (the transposes
+        C-contiguous, made again when a matrix is rebound: bitwise the same numbers)."""
+        m = (self.SA, self.descriptor.C, self.L1, self.SB, self.L)
         c = self.__dict__.get("_batch_T")
-        if c is None or not (c[0] is H and c[1] is SA and c[2] is C and c[3] is L1
-                             and c[4] is SB and c[5] is L):
-            c = self._batch_T = (*mats, tuple(np.ascontiguousarray(M.T) for M in mats))
-        return c[6]
+        if c is None or not all(a is b for a, b in zip(c[0], m)):
+            c = self._batch_T = (m, [np.ascontiguousarray(M.T) for M in m])
+        SAT, CT, L1T, SBT, LT = c[1]
+        return (Z @ SAT - (Z @ CT) @ L1T) + u @ SBT + y @ LT
 
     def __repr__(self):
         cert = "certified" if (self.certificate is not None and self.certificate.ok) \
