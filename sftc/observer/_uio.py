@@ -363,9 +363,14 @@ class UnknownInputObserver:
         return self._batch_advance(Z, xhat, y, u)
 
     def _batch_advance(self, Z, xhat, y, u):
-        """:meth:`batch_advance` in the model's deviation coordinates."""
-        C = self.descriptor.C
-        return (Z @ self.SA.T - (Z @ C.T) @ self.L1.T) + u @ self.SB.T + y @ self.L.T
+        """:meth:`batch_advance` in the model's deviation coordinates (the transposes
+        C-contiguous, made again when a matrix is rebound: bitwise the same numbers)."""
+        m = (self.SA, self.descriptor.C, self.L1, self.SB, self.L)
+        c = self.__dict__.get("_batch_T")
+        if c is None or not all(a is b for a, b in zip(c[0], m)):
+            c = self._batch_T = (m, [np.ascontiguousarray(M.T) for M in m])
+        SAT, CT, L1T, SBT, LT = c[1]
+        return (Z @ SAT - (Z @ CT) @ L1T) + u @ SBT + y @ LT
 
     def __repr__(self):
         cert = "certified" if (self.certificate is not None and self.certificate.ok) \
