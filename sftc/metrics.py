@@ -26,25 +26,10 @@ import numpy as np
 from ._validate import TIME_TOL, as_intervals, as_timepts, as_traj, real
 
 __all__ = [
-    "PAPER_WINDOWS",
-    "isolation_metrics",
-    "clopper_pearson",
-    "e_ck",
-    "e_ckmax_literal",
-    "e_smax",
-    "performance",
-    "implied_e_smax",
-    "max_abs_error",
-    "rms_error",
-    "window_mask",
-    "window_metrics",
-    "fault_rejection",
-    "tracking_rms",
-    "tracking_max",
-    "detection_delay",
-    "false_alarm_rate",
-    "missed_detection",
-    "PAPER_TABLE2",
+    "PAPER_WINDOWS", "isolation_metrics", "clopper_pearson", "e_ck", "e_ckmax_literal",
+    "e_smax", "performance", "implied_e_smax", "max_abs_error", "rms_error", "window_mask",
+    "window_metrics", "fault_rejection", "tracking_rms", "tracking_max", "detection_delay",
+    "false_alarm_rate", "false_alarm_counts", "missed_detection", "PAPER_TABLE2",
     "PAPER_TABLE3",
 ]
 
@@ -680,7 +665,7 @@ def false_alarm_rate(timepts, alarm, intervals, grace=0.0):
     -----
     Each sample stands for the time until the next one (the last sample for the
     previous step), so on a uniform grid this is the fraction of fault-free samples
-    that carry an alarm.
+    that carry an alarm (:func:`false_alarm_counts` counts them).
 
     Examples
     --------
@@ -690,18 +675,48 @@ def false_alarm_rate(timepts, alarm, intervals, grace=0.0):
     >>> false_alarm_rate(t, alarm, [(4.0, 7.0)])
     0.14285714285714285
     """
-    t = as_timepts(timepts)
-    a = _alarm(alarm, t.shape[0])
-    grace = real("grace", grace, nonneg=True)
+    t, a, free = _fault_free(timepts, alarm, intervals, grace)
     w = _durations(t)
-    excluded = np.zeros(t.shape, dtype=bool)
-    for t_on, t_off in as_intervals(intervals):
-        excluded |= _in_interval(t, t_on, t_off + grace)
-    free = ~excluded
     total = float(np.sum(w[free]))
     if total == 0:
         return _out(np.full(a.shape[:-1], np.nan))
     return _out(np.sum(np.where(a & free, w, 0.0), axis=-1) / total)
+
+
+def _fault_free(timepts, alarm, intervals, grace):
+    """``(t, alarm, fault-free mask)`` of :func:`false_alarm_rate` (internal)."""
+    t = as_timepts(timepts)
+    a = _alarm(alarm, t.shape[0])
+    grace = real("grace", grace, nonneg=True)
+    free = np.ones(t.shape, dtype=bool)
+    for t_on, t_off in as_intervals(intervals):
+        free &= ~_in_interval(t, t_on, t_off + grace)
+    return t, a, free
+
+
+def false_alarm_counts(timepts, alarm, intervals, grace=0.0):
+    """Return the fault-free samples with an alarm and all fault-free samples, ``(k, n)``.
+
+    The samples :func:`false_alarm_rate` measures (same arguments, same mask): on a
+    uniform grid its rate is ``k / n`` (up to the rounding of the sample times); they
+    are the binomial counts of :func:`clopper_pearson`.
+
+    Returns
+    -------
+    (int or numpy.ndarray, int)
+        ``k`` per run (an array of shape (N,) for an (N, T) alarm) and ``n``; ``n`` is 0
+        where the rate is ``nan`` (no fault-free sample).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(10.0)
+    >>> false_alarm_counts(t, [1, 0, 0, 0, 1, 1, 1, 0, 0, 0], [(4.0, 7.0)])
+    (1, 7)
+    """
+    _, a, free = _fault_free(timepts, alarm, intervals, grace)
+    k = np.count_nonzero(a & free, axis=-1)
+    return (int(k) if np.ndim(k) == 0 else k), int(np.count_nonzero(free))
 
 
 def missed_detection(timepts, alarm, intervals):
