@@ -199,6 +199,7 @@ def test_run_metrics_on_hand_made_arrays():
     assert m["detection_delay"] == pytest.approx(0.1)
     # fault-free time: 10 samples minus [0.3, 0.7) -> 6 samples; alarm at 0.8 s
     assert m["false_alarm_rate"] == pytest.approx(1 / 6)
+    assert (m["false_alarm_samples"], m["fault_free_samples"]) == (1, 6)
     assert m["missed_detection"] is False
     assert m["tracking_rmse"] == pytest.approx(math.sqrt(0.1))
     assert m["tracking_max"] == 1.0

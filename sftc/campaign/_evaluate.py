@@ -16,7 +16,7 @@ from ._injector import SensorFaultInjector
 from ._guard import _GuardedPlant
 from ._estimators import ISOLATING_CONFIGS
 from ._spec import RESULT_FIELDS, Campaign, _draw_fault  # noqa: F401  (Campaign: doctests)
-from ._spec import _seq
+from ._spec import COUNT_FIELDS, _seq
 
 #: time (s) at the start of each run excluded from the measured false-alarm rate of an
 #: isolating bank (the members' start-up transient), as in :func:`sftc.casestudy.triplex.run_triplex`
@@ -198,7 +198,7 @@ def _gains():
 
 def run_metrics(timepts, signals, run, fault_signal, true_fault, *, grace=0.0,
                 estimated=True):
-    """The metrics of one run (:data:`METRIC_FIELDS`).
+    """The metrics of one run (:data:`METRIC_FIELDS` and :data:`COUNT_FIELDS`).
 
     Parameters
     ----------
@@ -224,6 +224,8 @@ def run_metrics(timepts, signals, run, fault_signal, true_fault, *, grace=0.0,
     ...                 out["true_fault"])
     >>> m["fault_rmse"] == out["metrics"]["fault_rmse"], m["fault_rmse"] < 1e-3
     (True, True)
+    >>> m["false_alarm_rate"] == m["false_alarm_samples"] / m["fault_free_samples"]
+    True
 
     Returns
     -------
@@ -234,7 +236,10 @@ def run_metrics(timepts, signals, run, fault_signal, true_fault, *, grace=0.0,
     ``fault_rmse`` and ``fault_max_error``: RMS and max of ``shat - s`` over the whole
     record and every fault channel; ``detection_delay``: first alarm at or after the
     first onset, s (NaN if none); ``false_alarm_rate``: alarm time per second of
-    fault-free time, ``grace`` after each interval excluded; ``missed_detection``: some
+    fault-free time, ``grace`` after each interval excluded, and the samples it is
+    measured on, ``fault_free_samples`` n, of which ``false_alarm_samples`` k carry an
+    alarm (:func:`sftc.metrics.false_alarm_counts`; the rate is k / n on the uniform
+    grid of a campaign); ``missed_detection``: some
     interval without alarm; ``tracking_rmse`` / ``tracking_max``: ``y_r - x_true``
     (position) over the whole record.
     """
@@ -253,7 +258,8 @@ def run_metrics(timepts, signals, run, fault_signal, true_fault, *, grace=0.0,
            "tracking_max": float(metrics.tracking_max(timepts, ref, pos))}
     if not estimated:
         out.update(fault_rmse=math.nan, fault_max_error=math.nan, detection_delay=math.nan,
-                   false_alarm_rate=math.nan, missed_detection=math.nan)
+                   false_alarm_rate=math.nan, missed_detection=math.nan,
+                   **dict.fromkeys(COUNT_FIELDS, math.nan))
         return out
     if not isinstance(fault_signal, FaultSignal):
         raise TypeError(f"fault_signal must be a FaultSignal; found "
@@ -270,11 +276,20 @@ def run_metrics(timepts, signals, run, fault_signal, true_fault, *, grace=0.0,
     out["fault_max_error"] = float(np.max(np.abs(err)))
     out["detection_delay"] = (float(metrics.detection_delay(timepts, alarm, onset))
                               if intervals else math.nan)
-    out["false_alarm_rate"] = float(metrics.false_alarm_rate(timepts, alarm, intervals,
-                                                             grace=grace))
+    out.update(_false_alarms(timepts, alarm, intervals, grace))
     out["missed_detection"] = (bool(metrics.missed_detection(timepts, alarm, intervals))
                                if intervals else math.nan)
     return out
+
+
+def _false_alarms(timepts, alarm, intervals, grace):
+    """``false_alarm_rate`` and the counts behind it (:data:`COUNT_FIELDS`) (internal)."""
+    from .. import metrics
+
+    k, n = metrics.false_alarm_counts(timepts, alarm, intervals, grace=grace)
+    return {"false_alarm_rate": float(metrics.false_alarm_rate(timepts, alarm, intervals,
+                                                               grace=grace)),
+            "fault_free_samples": n, "false_alarm_samples": k}
 
 
 def _result(campaign, config, estimator, fault, seed, **values):
@@ -403,7 +418,7 @@ def isolation_run_metrics(timepts, signals, run, fault_signal, true_fault, fault
     Returns
     -------
     dict
-        :data:`METRIC_FIELDS` and :data:`ISOLATION_FIELDS`.
+        :data:`METRIC_FIELDS`, :data:`ISOLATION_FIELDS` and :data:`COUNT_FIELDS`.
 
     Notes
     -----
@@ -414,7 +429,8 @@ def isolation_run_metrics(timepts, signals, run, fault_signal, true_fault, fault
     false-alarm rate), not the threshold of (56); ``false_alarm_rate`` is measured on the
     fault-free time after ``burn_in``, ``grace`` after each interval excluded (alarm
     time per second = share of fault-free samples with an alarm, comparable with the
-    per-sample ``false_alarm_target``). Isolation (:func:`sftc.metrics.isolation_metrics`):
+    per-sample ``false_alarm_target``), on ``fault_free_samples`` samples of which
+    ``false_alarm_samples`` carry an alarm. Isolation (:func:`sftc.metrics.isolation_metrics`):
     ``isolated_correctly``, the hypothesis named most often while the fault is nonzero
     is the faulty sensor (per run); ``isolation_accuracy``, the share of the samples
     after the onset with a nonzero fault at which the bank names the faulty sensor;
@@ -438,8 +454,8 @@ def isolation_run_metrics(timepts, signals, run, fault_signal, true_fault, fault
            "faulty_sensor": int(faulty)}
     nan = dict.fromkeys(("fault_rmse", "fault_max_error", "detection_delay",
                          "false_alarm_rate", "missed_detection", "isolated_correctly",
-                         "isolation_accuracy", "time_to_isolate", "false_alarm_target"),
-                        math.nan)
+                         "isolation_accuracy", "time_to_isolate", "false_alarm_target")
+                        + COUNT_FIELDS, math.nan)
     if record is None:
         return {**nan, **out}
     alarm, isolated, _ = record
@@ -455,8 +471,7 @@ def isolation_run_metrics(timepts, signals, run, fault_signal, true_fault, fault
         fault_max_error=float(np.max(err)),
         detection_delay=(float(metrics.detection_delay(timepts, alarm, onset))
                          if intervals else math.nan),
-        false_alarm_rate=float(metrics.false_alarm_rate(timepts[late], alarm[late],
-                                                        intervals, grace=grace)),
+        **_false_alarms(timepts[late], alarm[late], intervals, grace),
         missed_detection=(bool(metrics.missed_detection(timepts, alarm, intervals))
                           if intervals else math.nan),
         false_alarm_target=float(target))

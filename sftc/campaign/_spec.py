@@ -31,10 +31,16 @@ ISOLATION_FIELDS = ("faulty_sensor", "isolated_correctly", "isolation_accuracy",
 # per-run fields that depend on the machine (excluded from reproducibility checks)
 TIMING_FIELDS = ("us_per_step", "wall_s")
 
+# per-run counts behind ``false_alarm_rate`` (:func:`sftc.metrics.false_alarm_counts`):
+# the fault-free samples measured and those with an alarm; NaN where the rate is NaN
+# for want of an estimator, absent from results files written before them (summaries
+# then report no interval)
+COUNT_FIELDS = ("fault_free_samples", "false_alarm_samples")
+
 # every field of a run's result dict, in CSV column order
 RESULT_FIELDS = (("config", "estimator", "fault", "seed", "campaign_key", "status", "error")
                  + METRIC_FIELDS + ("n_steps", "batch_size") + TIMING_FIELDS
-                 + ISOLATION_FIELDS)
+                 + ISOLATION_FIELDS + COUNT_FIELDS)
 
 # Limits checked when a Campaign is built (documented in sftc.campaign)
 MAX_STEPS = 10_000_000
