@@ -86,15 +86,16 @@ def test_false_alarm_rate_near_target_on_fault_free_runs():
     # and 2 um noise: 6 x 14 800 samples after the 0.2-s burn-in, ~89 alarms expected at
     # the target. The thresholds are calibrated on other runs of the physical plant
     # (sftc.casestudy.triplex.CALIBRATION_SEEDS): the target holds within [0.8, 1.25] x
-    # or inside the measurement's 95 % Clopper-Pearson interval
-    from sftc.metrics import clopper_pearson
-
+    # or inside the pooled measurement's 95 % Clopper-Pearson interval (of the summary)
     c = Campaign(configs=("triplex",), estimators=("uio-bank",),
                  faults=(FaultSpec("none", no_fault),), seeds=6, t_final=15.0)
     res = run_campaign(c, progress=False)
-    rate = np.mean([r["false_alarm_rate"] for r in res])
-    n = 6 * 14_800
-    lo, hi = clopper_pearson(round(rate * n), n)
+    s = summarize(res)[0]
+    assert s["fault_free_samples"] == sum(r["fault_free_samples"] for r in res)
+    # 15 s at 1 ms after the 0.2-s burn-in, no fault interval: 14 801 samples per run
+    # (both ends), give or take the burn-in edge sample
+    assert abs(s["fault_free_samples"] - 6 * 14_801) <= 6
+    rate, (lo, hi) = s["false_alarm_pooled"], s["false_alarm_ci"]
     assert 0.8 * FALSE_ALARM <= rate <= 1.25 * FALSE_ALARM or lo <= FALSE_ALARM <= hi, \
         (rate, (lo, hi))
     assert all(math.isnan(r["isolation_accuracy"]) for r in res)  # nothing to isolate

@@ -42,8 +42,8 @@ Isolating configurations (``triplex``)
     while no hypothesis is isolated, so the threshold of (56) is 0 there. Metrics:
     :func:`isolation_run_metrics` (:data:`ISOLATION_FIELDS`: ``isolation_accuracy``,
     ``time_to_isolate``, ``false_alarm_target`` next to the measured
-    ``false_alarm_rate``); :func:`bank_records` re-simulates the runs for the ROC of
-    ``sftc.benchmark.bank_roc``.
+    ``false_alarm_rate`` and its :data:`COUNT_FIELDS`); :func:`bank_records`
+    re-simulates the runs for the ROC of ``sftc.benchmark.bank_roc``.
 
 Randomised faults (``randomize_faults=True``), for the library kinds other than
 ``paper``, and only for parameters the fault spec does not set: onset
@@ -108,8 +108,9 @@ from ._execute import run_campaign
 from ._file import CampaignFileError, campaign_from_dict, load_campaign
 from ._injector import SensorFaultInjector
 from ._guard import RunTimeout, _GuardedPlant  # noqa: F401  (_GuardedPlant: internal)
-from ._report import (CampaignResults, isolation_table, markdown_table, read_csv,
-                      summarize, to_dataframe, write_csv, write_json)
+from ._report import (CampaignResults, isolation_table, markdown_table,
+                      pooled_false_alarms, read_csv, summarize, to_dataframe, write_csv,
+                      write_json)
 from ._spec import Campaign, FaultSpec
 
 __all__ = [
@@ -121,6 +122,7 @@ __all__ = [
     "METRIC_FIELDS",
     "TIMING_FIELDS",
     "ISOLATION_FIELDS",
+    "COUNT_FIELDS",
     "SensorFaultInjector",
     "run_campaign",
     "simulate_run",
@@ -130,6 +132,7 @@ __all__ = [
     "faulty_sensor",
     "run_key",
     "summarize",
+    "pooled_false_alarms",
     "markdown_table",
     "isolation_table",
     "write_csv",
@@ -164,6 +167,12 @@ TIMING_FIELDS = _spec.TIMING_FIELDS
 #: per-run fields of isolating estimators (``uio-bank`` on ``triplex``): NaN for the
 #: others, absent from results files written before they existed
 ISOLATION_FIELDS = _spec.ISOLATION_FIELDS
+#: per-run counts behind ``false_alarm_rate`` (:func:`sftc.metrics.false_alarm_counts`,
+#: the same samples): ``fault_free_samples`` n and ``false_alarm_samples`` k, so that on
+#: the campaign's uniform grid the rate is k / n; NaN where the rate is NaN for want of
+#: an estimator, absent from results files written before them (the summaries then give
+#: no interval)
+COUNT_FIELDS = _spec.COUNT_FIELDS
 #: every field of a run's result dict, in CSV column order
 RESULT_FIELDS = _spec.RESULT_FIELDS
 #: largest number of samples of one run (``t_final / dt + 1``), checked when a

@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-from ._spec import RESULT_FIELDS
+from ._spec import COUNT_FIELDS, RESULT_FIELDS
 
 
 def _finite(values):
@@ -27,10 +27,83 @@ def _stats(values):
             "n": int(a.size)}
 
 
+def _count(v):
+    """A sample count of a run as an int, None if absent or NaN (internal)."""
+    v = _finite([v])
+    return int(v[0]) if v else None
+
+
+def pooled_false_alarms(results, level=0.95):
+    """The false-alarm rate pooled over runs, with its Clopper-Pearson interval.
+
+    Pools the samples the runs' ``false_alarm_rate`` is measured on
+    (:data:`COUNT_FIELDS`): ``k = sum false_alarm_samples`` of
+    ``n = sum fault_free_samples``, rate ``k / n`` and the exact binomial interval
+    :func:`sftc.metrics.clopper_pearson` ``(k, n, level)``. Runs whose rate is NaN (no
+    estimator, no fault-free sample) add nothing.
+
+    Parameters
+    ----------
+    results : iterable of dict
+        Successful runs (result dicts).
+    level : float
+        Confidence level of the interval.
+
+    Returns
+    -------
+    dict
+        ``false_alarm_samples`` k, ``fault_free_samples`` n, ``false_alarm_pooled``
+        ``k / n`` and ``false_alarm_ci`` ``(lo, hi)``; all NaN when no run has a rate,
+        or when some run with a rate has no counts (a results file written before
+        they were recorded): then no interval is available.
+
+    Notes
+    -----
+    The binomial interval treats the samples as independent trials. Alarms cluster
+    in time (a residual that crosses its threshold stays above it for a while; a
+    windowed or sequential test such as the bank's chi2 or CUSUM test carries its
+    statistic over samples), so the effective number of trials is smaller than ``n``
+    and the interval is optimistic: too narrow for such tests.
+
+    Examples
+    --------
+    >>> runs = [{"false_alarm_rate": 2 / 1000, "false_alarm_samples": 2,
+    ...          "fault_free_samples": 1000},
+    ...         {"false_alarm_rate": 0.0, "false_alarm_samples": 0,
+    ...          "fault_free_samples": 1000}]
+    >>> p = pooled_false_alarms(runs)
+    >>> p["false_alarm_pooled"], p["fault_free_samples"]
+    (0.001, 2000)
+    >>> lo, hi = p["false_alarm_ci"]
+    >>> 0 < lo < 0.001 < hi < 0.004
+    True
+    >>> math.isnan(pooled_false_alarms([{"false_alarm_rate": 0.0}])["false_alarm_pooled"])
+    True
+    """
+    none = {"false_alarm_samples": math.nan, "fault_free_samples": math.nan,
+            "false_alarm_pooled": math.nan, "false_alarm_ci": (math.nan, math.nan)}
+    k = n = 0
+    rated = [r for r in results if _finite([r.get("false_alarm_rate")])]
+    for r in rated:
+        kr, nr = (_count(r.get(f, math.nan)) for f in ("false_alarm_samples",
+                                                       "fault_free_samples"))
+        if kr is None or nr is None:
+            return none
+        k, n = k + kr, n + nr
+    if not rated or n == 0:
+        return none
+    from ..metrics import clopper_pearson
+
+    return {"false_alarm_samples": k, "fault_free_samples": n, "false_alarm_pooled": k / n,
+            "false_alarm_ci": clopper_pearson(k, n, level)}
+
+
 def summarize(results):
     """Aggregate per configuration, estimator and fault.
 
-    Mean and standard deviation of each metric.
+    Mean and standard deviation of each metric; the false-alarm rate also pooled over
+    the runs with its 95 % Clopper-Pearson interval (:func:`pooled_false_alarms`,
+    which treats samples as independent: optimistic for tests whose alarms cluster).
 
     Returns
     -------
@@ -38,8 +111,10 @@ def summarize(results):
         Keys ``config``, ``estimator``, ``fault``, ``runs``, ``failed``, ``fault_rmse``,
         ``fault_max_error``, ``detection_delay``, ``false_alarm_rate``,
         ``tracking_rmse``, ``tracking_max`` (each ``{"mean", "std", "n"}`` over the
-        successful runs with a finite value), ``missed_detection_rate`` and
-        ``us_per_step`` (mean), in first-seen order.
+        successful runs with a finite value), ``false_alarm_pooled``,
+        ``false_alarm_ci``, ``false_alarm_samples``, ``fault_free_samples`` (of
+        :func:`pooled_false_alarms`, NaN without counts), ``missed_detection_rate``
+        and ``us_per_step`` (mean), in first-seen order.
 
     Examples
     --------
@@ -61,6 +136,7 @@ def summarize(results):
         for name in ("fault_rmse", "fault_max_error", "detection_delay", "false_alarm_rate",
                      "tracking_rmse", "tracking_max"):
             row[name] = _stats(r.get(name) for r in ok)
+        row.update(pooled_false_alarms(ok))
         missed = [r.get("missed_detection") for r in ok]
         missed = [bool(m) for m in missed if isinstance(m, (bool, np.bool_))
                   or (isinstance(m, (int, float)) and math.isfinite(m))]
@@ -86,12 +162,31 @@ def _pm(st, scale=1.0, nd=3):
     return f"{st['mean'] * scale:.{nd}f} ± {st['std'] * scale:.{nd}f}"
 
 
+def _rate_ci(r, nd=3):
+    """The pooled false-alarm rate of a summary row with its interval, in % (internal).
+
+    ``rate [lo, hi]`` with the bounds rounded outwards (the printed interval contains
+    the computed one); ``mean ± std (no CI)`` for a row without counts.
+    """
+    rate, ci = r.get("false_alarm_pooled", math.nan), r.get("false_alarm_ci")
+    if not (isinstance(rate, float) and math.isfinite(rate)) or ci is None:
+        st = r.get("false_alarm_rate", {"n": 0})
+        return "-" if st["n"] == 0 else f"{_pm(st, 100, nd)} (no CI)"
+    q = 10.0 ** nd
+    lo, hi = math.floor(100 * ci[0] * q) / q, math.ceil(100 * ci[1] * q) / q
+    return f"{100 * rate:.{nd}f} [{lo:.{nd}f}, {hi:.{nd}f}]"
+
+
 def markdown_table(summary):
     """Markdown table of :func:`summarize` rows.
 
     One row per configuration, fault and estimator.
     Delays are in ms; the false-alarm rate is alarm time per second of fault-free time,
-    in %.
+    in %, pooled over the runs (fault-free samples with an alarm / fault-free samples)
+    with its 95 % Clopper-Pearson interval, ``0.097 [0.076, 0.122]``; the interval
+    treats samples as independent, so it is too narrow where alarms cluster in time
+    (:func:`pooled_false_alarms`). Rows without the counts (results written before
+    they were recorded) show the mean ± std over runs, marked ``(no CI)``.
 
     Examples
     --------
@@ -112,7 +207,7 @@ def markdown_table(summary):
         lines.append("| " + " | ".join([
             r["config"], r["fault"], r["estimator"], str(r["runs"]), str(r["failed"]),
             _pm(r["fault_rmse"], nd=4), _pm(r["fault_max_error"], nd=3),
-            _pm(r["detection_delay"], 1e3, 1), _pm(r["false_alarm_rate"], 100, 2),
+            _pm(r["detection_delay"], 1e3, 1), _rate_ci(r),
             "-" if not math.isfinite(miss) else f"{100 * miss:.0f}",
             _pm(r["tracking_rmse"], nd=4), _pm(r["tracking_max"], nd=3),
             "-" if not math.isfinite(us) or r["estimator"] == "none" else f"{us:.2f}",
@@ -124,7 +219,9 @@ def isolation_table(summary):
     """Markdown table of the isolation metrics of :func:`summarize` rows.
 
     Only the rows of isolating estimators (a finite ``false_alarm_target``); empty
-    string when there are none. Times in ms, rates in %.
+    string when there are none. Times in ms, rates in %; the false-alarm rate pooled
+    over the runs with its 95 % Clopper-Pearson interval, as in :func:`markdown_table`
+    (too narrow where alarms cluster in time, as those of the bank's tests do).
 
     Examples
     --------
@@ -133,8 +230,13 @@ def isolation_table(summary):
     ...        "isolation_accuracy": {"mean": 0.99, "std": 0.01, "n": 2},
     ...        "time_to_isolate": {"mean": 1e-3, "std": 0.0, "n": 2},
     ...        "false_alarm_rate": {"mean": 1.2e-3, "std": 1e-4, "n": 2}}
-    >>> print(isolation_table([row]).splitlines()[2])
-    | triplex | bias | uio-bank | 2 | 100 | 99.0 ± 1.0 | 1.0 ± 0.0 | 0.120 ± 0.010 | 0.100 |
+    >>> print(isolation_table([row]).splitlines()[2][:65])
+    | triplex | bias | uio-bank | 2 | 100 | 99.0 ± 1.0 | 1.0 ± 0.0 |
+    >>> print(isolation_table([row]).splitlines()[2].split(" | ")[7])
+    0.120 ± 0.010 (no CI)
+    >>> row.update(false_alarm_pooled=0.0012, false_alarm_ci=(0.00076, 0.00183))
+    >>> print(isolation_table([row]).splitlines()[2].split(" | ")[7])
+    0.120 [0.076, 0.183]
     """
     rows = [r for r in summary if math.isfinite(r.get("false_alarm_target", math.nan))]
     if not rows:
@@ -148,7 +250,7 @@ def isolation_table(summary):
             r["config"], r["fault"], r["estimator"], str(r["runs"]),
             "-" if not math.isfinite(ok) else f"{100 * ok:.0f}",
             _pm(r["isolation_accuracy"], 100, 1), _pm(r["time_to_isolate"], 1e3, 1),
-            _pm(r["false_alarm_rate"], 100, 3), f"{100 * r['false_alarm_target']:.3f}",
+            _rate_ci(r), f"{100 * r['false_alarm_target']:.3f}",
         ]) + " |")
     return "\n".join(lines)
 
@@ -253,6 +355,8 @@ def read_csv(path):
                     r[k] = v
                 elif k in ints:
                     r[k] = int(float(v)) if v not in ("", "nan") else 0
+                elif k in COUNT_FIELDS:
+                    r[k] = int(float(v)) if v not in ("", "nan") else math.nan
                 elif v in ("True", "False"):
                     r[k] = v == "True"
                 else:
