@@ -214,3 +214,47 @@ def test_counts_survive_csv_and_results_files(results, tmp_path):
                     assert math.isnan(b[f]), (name, f)
                 else:
                     assert b[f] == a[f] and isinstance(b[f], int), (name, f, b[f])
+
+
+def _coverage(rng, p, n, burst, reps):
+    """Share of ``reps`` records of ``n`` samples whose 95 % Clopper-Pearson interval of
+    the alarm share holds the true share ``p``; alarms come in bursts of ``burst``
+    samples starting at rate ``p / burst`` (``burst=1``: independent samples)."""
+    hits = 0
+    for _ in range(reps):
+        starts = np.flatnonzero(rng.random(n) < p / burst)
+        alarm = np.zeros(n + burst, bool)
+        for j in range(burst):
+            alarm[starts + j] = True
+        k = int(np.count_nonzero(alarm[:n]))
+        lo, hi = M.clopper_pearson(k, n)
+        # the bursts overlap rarely (p / burst * burst << 1): the share is p within 1 %
+        hits += lo <= p <= hi
+    return hits / reps
+
+
+def test_the_interval_is_optimistic_for_clustered_alarms():
+    # the documented limitation, by Monte Carlo (seed 0, 400 records of 20 000 samples
+    # at a 0.1 % alarm share), each coverage against its exact value; 3 standard errors
+    # of a share over 400 records (sqrt(c (1 - c) / 400) <= 0.025) as tolerance.
+    # Independent samples: the coverage of the exact interval, sum over the k it
+    # covers of Binomial(20 000, 1e-3) probabilities, is >= 95 %.
+    from scipy.stats import binom, poisson
+
+    rng = np.random.default_rng(0)
+    n, p = 20_000, 1e-3
+    exact = sum(binom.pmf(k, n, p) for k in range(200)
+                if M.clopper_pearson(k, n)[0] <= p <= M.clopper_pearson(k, n)[1])
+    assert exact >= 0.95
+    independent = _coverage(rng, p, n, 1, 400)
+    assert abs(independent - exact) <= 3 * math.sqrt(exact * (1 - exact) / 400)
+    # bursts of 10: k = 10 m with m ~ Poisson(2) bursts, and the interval holds the 20
+    # alarmed samples of the true share only for k = 20 (k = 10, 30 are excluded), so
+    # the coverage is P(m = 2) = 2 exp(-2) = 0.27: the interval is far too narrow
+    bursts = [k for k in range(0, 200, 10)
+              if M.clopper_pearson(k, n)[0] <= p <= M.clopper_pearson(k, n)[1]]
+    assert bursts == [20]
+    clustered = _coverage(rng, p, n, 10, 400)
+    expected = poisson.pmf(2, n * p / 10)
+    assert abs(clustered - expected) <= 3 * math.sqrt(expected * (1 - expected) / 400)
+    assert clustered < 0.5  # the claim of the docs, with a wide margin
