@@ -224,6 +224,22 @@ def _mean(row, key):
     return row[key]["mean"]
 
 
+def _pooled_rate(row, scale=100, fmt=".2f"):
+    """A row's false-alarm rate as printed: pooled over the runs with its 95 % Clopper-
+    Pearson interval, ``0.10 [0.08, 0.12] %`` (scaled; the bounds rounded outwards); the
+    mean over runs, marked, for a results file written before the counts."""
+    import math
+
+    pooled = row.get("false_alarm_pooled", math.nan)
+    if not isinstance(pooled, (int, float)) or not math.isfinite(pooled):
+        return f"{format(scale * _mean(row, 'false_alarm_rate'), fmt)} % (mean over runs)"
+    lo, hi = row["false_alarm_ci"]
+    digits = int(fmt.strip(".f"))
+    q = 10.0 ** digits
+    return (f"{format(scale * pooled, fmt)} [{math.floor(scale * lo * q) / q:.{digits}f}, "
+            f"{math.ceil(scale * hi * q) / q:.{digits}f}] %")
+
+
 def _grouped(items, fmt):
     """``a and b (1.1x), c (1.3x)``: names grouped by their printed value, in order."""
     groups = {}
@@ -262,7 +278,7 @@ def campaign_block(res):
         if lose else "The UIO wins on every fault: ")
     paper_filters = [rm("paper", e, f) for e in FILTERS for f in faults]
     paper_uio = [rm("paper", "uio", f) for f in faults]
-    paper_fa = [_mean(S[("paper", "uio", f)], "false_alarm_rate") for f in faults]
+    paper_fa = [S[("paper", "uio", f)] for f in faults]
     T = _summary(tri)
     lib = [T[("triplex", "uio-bank", f)] for f in LIBRARY]
     small, free = T[("triplex", "uio-bank", "small-bias")], T[("triplex", "uio-bank", "none")]
@@ -298,7 +314,8 @@ def campaign_block(res):
         + "- **paper (one sensor) with measurement noise: every Kalman filter wins by far** "
         f"(fault\n  RMSE {span(paper_filters, '.2g')} mm against {span(paper_uio, '.2g')} "
         "mm for the paper's observer, which alarms on "
-        f"{span([100 * v for v in paper_fa], '.0f')} % of\n  the fault-free time): the "
+        f"{' to '.join(sorted({_pooled_rate(r, fmt='.0f') for r in paper_fa}))} of\n  the "
+        "fault-free time, pooled per fault with its 95 % Clopper-Pearson interval): the "
         "paper's observer never corrects an error (L = 0), and its\n  first estimate "
         "multiplies the first sample's noise by about 625. Without noise (the\n  paper's "
         "own setting) UIO and EKF are equivalent.\n"
@@ -312,7 +329,7 @@ def campaign_block(res):
         f"{span([1e3 * _mean(r, 'time_to_isolate') for r in lib], '.2g')} ms, accuracy "
         f"{span([100 * _mean(r, 'isolation_accuracy') for r in lib], '.1f')} %); false "
         "alarms "
-        f"{100 * _mean(free, 'false_alarm_rate'):.2f} % per sample on\n  fault-free runs "
+        f"{_pooled_rate(free)} per sample on\n  fault-free runs (pooled, 95 % Clopper-Pearson) "
         f"against a {100 * free['false_alarm_target']:g} % target. A 2-std bias is detected "
         "but rarely isolated\n  (accuracy "
         f"{100 * _mean(small, 'isolation_accuracy'):.1f} %). The ROC of the bank's chi2 "

@@ -2,7 +2,8 @@
 
 Runs a :class:`sftc.campaign.Campaign` (configurations x estimators x faults x seeds),
 prints a Markdown table (per configuration, estimator and fault: mean +- std of each
-metric, runs, failures) and the estimators' compute cost per step, writes the per-run
+metric, the false-alarm rate pooled over the runs with its 95 % Clopper-Pearson interval,
+runs, failures) and the estimators' compute cost per step, writes the per-run
 results (``results.csv``) and plots (``fault_rmse.png``, ``detection_delay.png``,
 ``trajectories.png``, and with the ``uio-bank`` estimator ``roc.png``, the ROC of the
 bank's test, :func:`bank_roc`) to ``--out``, and optionally the JSON summary to ``--json``.
@@ -675,14 +676,17 @@ def main(args):
         "",
         "mean ± std over the successful runs; detection delay over the runs with a "
         "detection; false alarms: alarm time per second of fault-free time (excluding "
-        f"{campaign.grace:g} s after each fault interval); missed: runs with a fault "
+        f"{campaign.grace:g} s after each fault interval), pooled over the runs, with "
+        "its 95 % Clopper-Pearson interval (samples taken as independent: too narrow "
+        "where alarms cluster); missed: runs with a fault "
         "interval without any alarm; us/step: estimator time per run per step inside "
         f"the campaign's batches of up to {campaign.batch_size} runs.",
     ]
     iso_md = isolation_table(results.summary())
     if iso_md:
         lines += ["", "## Isolation of the faulty sensor (uio-bank)", "", iso_md, "",
-                  "mean ± std over the successful runs; isolated correctly: runs whose "
+                  "mean ± std over the successful runs (false alarms: pooled, with the "
+                  "95 % Clopper-Pearson interval); isolated correctly: runs whose "
                   "hypothesis named most often (among the samples naming one) while the "
                   "fault is nonzero is the faulty sensor; isolation accuracy: share of "
                   "the samples with a nonzero fault, after the onset, naming the faulty "
