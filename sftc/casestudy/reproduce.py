@@ -110,9 +110,15 @@ def tables(results):
                     f"isolation: fault on sensor {c['faulty_sensor']}, isolated correctly "
                     f"{c['isolated_correctly']}, time to isolate {c['time_to_isolate']:.3f} s "
                     f"(goal <= 0.1), accuracy {c['isolation_accuracy']:.4f}; bank false-alarm "
-                    f"rate {c['false_alarm_rate']:.2g} per sample (target "
+                    f"rate {c['false_alarm_rate']:.2g} per sample{_interval(c)} (target "
                     f"{c['false_alarm_target']:g}), goals met: {c['goals']['met']}")
     return "\n".join(lines)
+
+
+def _interval(case):
+    """`` (95 % CI [lo, hi])``: the Clopper-Pearson interval of a triplex case's rate."""
+    ci = case.get("false_alarm_interval")
+    return "" if ci is None else f" (95 % CI [{ci[0]:.2g}, {ci[1]:.2g}])"
 
 
 def to_json(results):
