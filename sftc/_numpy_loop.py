@@ -74,6 +74,55 @@ class Estimator:
             y_obs = y_obs - self.exogenous(k) @ self.D_ext.T
         return y_obs
 
+    def bound(self):
+        """The loop's per-sample operations with what is the same every sample looked
+        up once: ``(sample, u, advance, n_model)``.
+
+        ``sample(y, Z, k, left)`` gives ``(y_obs, xhat, r, raw_alarm, alarm, yc, left)``:
+        :meth:`y`, ``batch_correct`` (19), the compensator's residual, alarm and switch
+        and the compensated measurement (56), the same numpy operations as the
+        compensator's methods (bitwise the same numbers) without their per-call
+        look-ups; ``u(u, k)`` is :meth:`u`; ``advance`` the observer's
+        ``batch_advance``, bound once.
+        """
+        loop, comp = self.loop, self.comp
+        correct = self.observer.batch_correct
+        y_op, D_ext, exogenous = (None if self.absolute else loop.y_op), self.D_ext, \
+            self.exogenous
+        fault = comp.residual_kind == "fault"
+        n, CT, FoT, nm = comp.n, (comp.C.T if fault else comp.Cbar.T), self.Fo.T, self.nm
+        thr, hold, switch, mask = comp.threshold, comp.hold, comp.switch, loop.sftc_mask
+        absolute, largest, greater = np.abs, np.maximum.reduce, np.greater  # ndarray.max's
+        # one fault channel: F_s s_hat has one product per entry, the same rounding as a
+        # broadcast product (a matmul call costs several times more at these sizes)
+        Fo_row = self.Fo[:, 0] if self.qo == 1 else None
+
+        def sample(y, Z, k, left):
+            y_obs = y if y_op is None else y - y_op
+            if D_ext is not None:
+                y_obs = y_obs - exogenous(k) @ D_ext.T
+            xhat = correct(Z, y_obs)  # (19): xhat_k from y_k
+            r = y_obs - (xhat[:, :n] @ CT if fault else xhat @ CT)  # (55) or "fault"
+            raw_alarm = greater(largest(absolute(r), axis=1), thr)
+            if hold:
+                on, left = switch(raw_alarm, left)
+                alarm = on & mask
+            else:
+                alarm = raw_alarm & mask
+            shat = xhat[:, nm:]
+            corr = shat @ FoT if Fo_row is None else shat * Fo_row
+            yc = y - alarm[:, None] * corr  # (56)
+            return y_obs, xhat, r, raw_alarm, alarm, yc, left
+
+        u = self.u
+        if not self.all_inputs:
+            u_op = 0.0 if self.absolute else loop.u_op
+
+            def u(u, k):
+                uc = u - u_op
+                return uc[:, None] if uc.ndim == 1 else uc
+        return sample, u, self.observer.batch_advance, nm
+
     def start(self, observer_initial, y_first):
         """``batch_start`` from ``observer_initial`` (see :func:`simulate_closed_loop`)."""
         loop, obs, nm, qo = self.loop, self.observer, self.nm, self.qo
@@ -111,51 +160,44 @@ def run_numpy(loop, est, ctrl, Z, y_next, out, keep=frozenset(RECORDABLE)):
     plant, X, law = loop.plant, loop.X, loop.law
     fb = law.feedback[0] if not law.several else list(law.feedback)
     left = None  # the switch's hold left per run (SensorFaultCompensator.switch)
-    (w_x, w_pos, w_meas, w_on, w_xh, w_sh, w_res, w_al, w_comp, w_fb, w_u) = (
-        name in keep for name in ("states", "position", "measured", "compensating", "xhat",
-                                  "shat", "residual", "alarm", "compensated", "feedback",
-                                  "control"))
+    (o_x, o_pos, o_meas, o_on, o_xh, o_sh, o_res, o_al, o_comp, o_fb, o_u) = (
+        out[name] if name in keep else None
+        for name in ("states", "position", "measured", "compensating", "xhat", "shat",
+                     "residual", "alarm", "compensated", "feedback", "control"))
+    if est is not None:
+        sample, obs_u, advance, nm = est.bound()
     for k in range(loop.T):
         y = y_next
-        if w_x:
-            out["states"][:, :, k] = X
-        if w_pos:
-            out["position"][:, k] = position(plant, X)
-        if w_meas:
-            out["measured"][:, :, k] = y
+        if o_x is not None:
+            o_x[:, :, k] = X
+        if o_pos is not None:
+            o_pos[:, k] = position(plant, X)
+        if o_meas is not None:
+            o_meas[:, :, k] = y
         if est is not None:
-            y_obs = est.y(y, k)
-            xhat = est.observer.batch_correct(Z, y_obs)  # (19): xhat_k from y_k
-            r = est.comp.residual(y_obs, xhat)  # (55) or the fault-sensitive form
-            raw_alarm = est.comp.alarm(r)
-            if est.comp.hold:
-                on, left = est.comp.switch(raw_alarm, left)
-                alarm = on & loop.sftc_mask
-            else:
-                alarm = raw_alarm & loop.sftc_mask
-            yc = y - alarm[:, None] * (xhat[:, est.nm:] @ est.Fo.T)  # (56)
-            if w_on:
-                out["compensating"][:, k] = alarm
-            if w_xh:
-                out["xhat"][:, :, k] = xhat[:, :est.nm]
-            if w_sh:
-                out["shat"][:, :, k] = xhat[:, est.nm:]
-            if w_res:
-                out["residual"][:, :, k] = r
-            if w_al:
-                out["alarm"][:, k] = raw_alarm
+            y_obs, xhat, r, raw_alarm, alarm, yc, left = sample(y, Z, k, left)
+            if o_on is not None:
+                o_on[:, k] = alarm
+            if o_xh is not None:
+                o_xh[:, :, k] = xhat[:, :nm]
+            if o_sh is not None:
+                o_sh[:, :, k] = xhat[:, nm:]
+            if o_res is not None:
+                o_res[:, :, k] = r
+            if o_al is not None:
+                o_al[:, k] = raw_alarm
         else:
             yc = y
-        if w_comp:
-            out["compensated"][:, :, k] = yc
-        if w_fb:
-            out["feedback"][..., k] = yc[:, fb]
+        if o_comp is not None:
+            o_comp[:, :, k] = yc
+        if o_fb is not None:
+            o_fb[..., k] = yc[:, fb]
         u = ctrl.step(k, loop.R[..., k], yc)
-        if w_u:
-            out["control"][..., k] = u
+        if o_u is not None:
+            o_u[..., k] = u
         if est is not None:
             # the observer's model works in deviations from the operating point u_op
-            Z = est.observer.batch_advance(Z, xhat, y_obs, est.u(u, k))
+            Z = advance(Z, xhat, y_obs, obs_u(u, k))
         X = loop.step(X, u, k)
         if k + 1 < loop.T:
             y_next = loop.measure(X, k + 1)
