@@ -291,6 +291,56 @@ def test_plant_step_equals_mmp_step_and_checks(monkeypatch, numba):
         plant.step(x, u, d)
 
 
+@pytest.mark.parametrize("numba", [True, False])
+def test_step_and_jacobian_fast_path_and_checks(monkeypatch, numba):
+    # float arrays of the right shapes go to the stepper without the conversions (the
+    # compiled stepper checks finiteness as it reads them): the same states, Jacobians
+    # and halvings as through the checks (lists), and bad input the same errors
+    from sftc.casestudy import DISTURBANCE_FORCE, MMPPlant
+
+    if not numba:
+        monkeypatch.setattr(_kernels, "_NUMBA", False)
+    plant = MMPPlant(nsensors=2)
+    rng = np.random.default_rng(11)
+    x = _random_states(rng, 60)
+    w, d = rng.uniform(-400.0, 400.0, 60), rng.uniform(-1.5e4, 1.5e4, 60)
+    ok, _ = _reference_runs(x, w, d, substeps=plant.substeps)
+    x, u, d = x[ok], w[ok] / plant.K_u, d[ok] / DISTURBANCE_FORCE
+    _, r = mmp_step(x, plant.K_u * u, DISTURBANCE_FORCE * d, plant.params, 1e-3,
+                    plant.substeps, return_retries=True)
+    assert r.sum() > 0  # inputs violent enough for sub-step halvings
+    y, J = plant.step_and_jacobian(x, u, d)
+    assert plant.retries == r.sum()
+    y2, J2 = plant.step_and_jacobian(x.tolist(), u.tolist(), d.tolist())  # checked path
+    np.testing.assert_array_equal(y, y2)
+    np.testing.assert_array_equal(J, J2)
+    assert plant.retries == 2 * r.sum()
+    np.testing.assert_array_equal(plant.step(x, u, d), y)
+    for i, name in enumerate(("x", "u", "d")):
+        args = [x.copy(), u.copy(), d.copy()]
+        args[i].flat[3] = np.nan if i != 1 else np.inf
+        with pytest.raises(ValueError, match=f"{name} must be finite"):
+            plant.step_and_jacobian(*args)
+    with pytest.raises(ValueError, match=r"u must be a scalar or have shape"):
+        plant.step_and_jacobian(x, u[:3], d)
+
+
+def test_kernel_rejects_non_finite_input():
+    # the compiled step checks its inputs itself: a non-finite one raises NonFiniteInput
+    # (a ValueError), not a result computed from it
+    if not _kernels.numba_available():
+        pytest.skip("numba not installed")
+    x, w, d = np.tile(mmp.MMPPlant().initial_state(), (3, 1)), np.zeros(3), np.zeros(3)
+    args = (P._kernel_array, 1e-3, 4, "sdirk2", 10)
+    y, total = _mmp_kernels.step(x, w, d, *args, np.zeros(3, np.int64), total=True)
+    assert y.shape == (3, 4) and total == 0
+    for k, a in enumerate((x, w, d)):
+        bad = [x.copy(), w.copy(), d.copy()]
+        bad[k][1] = np.nan
+        with pytest.raises(_mmp_kernels.NonFiniteInput):
+            _mmp_kernels.step(*bad, *args, np.zeros(3, np.int64))
+
+
 def _richardson(x, w, d, substeps):
     """Fourth-order Richardson extrapolation of central differences of the numpy stepper,
     steps 1e-4 and 5e-5 of the state scale (1 cm, 0.1 m/s, 1 MPa, 1 MPa)."""
@@ -328,10 +378,11 @@ def test_tangent_of_the_stepper_in_both_backends(substeps, violent):
     d = rng.uniform(-1.5e4, 1.5e4, n) if violent else rng.uniform(-300.0, 300.0, n)
     ok, _ = _reference_runs(x, w, d, substeps=substeps)
     x, w, d = x[ok], w[ok], d[ok]
-    yn, Jn, rn = _step_jacobian(x, w, d, P, 1e-3, substeps, 10, False)
+    yn, Jn, rn, hn = _step_jacobian(x, w, d, P, 1e-3, substeps, 10, False)
     y, r = mmp_step(x, w, d, substeps=substeps, backend="numpy", return_retries=True)
     np.testing.assert_array_equal(yn, y)
     np.testing.assert_array_equal(rn, r)
+    assert hn == r.sum()
     assert np.sum(r > 0) > (3 if violent else 0)  # sub-steps halved in some runs
     ref = _richardson(x, w, d, substeps)
     err = _column_error(Jn, ref)
@@ -339,10 +390,11 @@ def test_tangent_of_the_stepper_in_both_backends(substeps, violent):
     # differences of f, sqrt(eps) of rounding, gave 1e-6)
     assert np.mean(err < 1e-5) > 0.9 and np.median(err) < 1e-7, np.sort(err)
     if _kernels.numba_available():
-        yk, Jk, rk = _step_jacobian(x, w, d, P, 1e-3, substeps, 10, True)
+        yk, Jk, rk, hk = _step_jacobian(x, w, d, P, 1e-3, substeps, 10, True)
         np.testing.assert_array_equal(yk, mmp_step(x, w, d, substeps=substeps,
                                                    backend="numba"))
         np.testing.assert_array_equal(rk, r)
+        assert hk == r.sum()  # the kernel's own sum of the halvings
         # differences of f amplify the backends' rounding (ulps of exp, tanh) by
         # 1 / step: with central differences of relative step 1e-6, most columns agree
         # to 1e-10, all to 1e-7 (forward differences, step sqrt(eps): 1e-8 and 1e-4)

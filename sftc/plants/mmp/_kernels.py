@@ -573,22 +573,50 @@ def _simulate_run(i, X0, W, D, prm, Ts, substeps, method, mh, X, status, info, k
 # whichever variant was cached first.
 
 
+def _finite_inputs(i, X, W, D):
+    """Whether run i's state and inputs are all finite (the stepper's inputs)."""
+    return (math.isfinite(X[i, 0]) and math.isfinite(X[i, 1]) and math.isfinite(X[i, 2])
+            and math.isfinite(X[i, 3]) and math.isfinite(W[i]) and math.isfinite(D[i]))
+
+
 def _step_serial(X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J):
     m = 4 if J.shape[0] > 0 else 0
     S = np.empty((m, m))
     T = np.empty((m, m))
+    bad = 0
+    halvings = 0
     for i in range(X.shape[0]):
+        if not _finite_inputs(i, X, W, D):
+            status[i] = NONFINITE_INPUT
+            bad += 1
+            continue
+        r0 = retries[i]
         _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J,
                   S, T)
+        halvings += retries[i] - r0
+        if status[i] != 0:
+            bad += 1
+    return bad, halvings
 
 
 def _step_parallel(X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J):
     m = 4 if J.shape[0] > 0 else 0
+    bad = 0
+    halvings = 0
     for i in prange(X.shape[0]):  # runs are independent: each thread owns whole runs
+        if not _finite_inputs(i, X, W, D):
+            status[i] = NONFINITE_INPUT
+            bad += 1
+            continue
         S = np.empty((m, m))
         T = np.empty((m, m))
+        r0 = retries[i]
         _step_run(i, X, W, D, prm, Ts, substeps, method, mh, out, status, info, retries, J,
                   S, T)
+        halvings += retries[i] - r0
+        if status[i] != 0:
+            bad += 1
+    return bad, halvings
 
 
 def _simulate_parallel(X0, W, D, prm, Ts, substeps, method, mh, X, status, info, kfail,
@@ -598,7 +626,7 @@ def _simulate_parallel(X0, W, D, prm, Ts, substeps, method, mh, X, status, info,
                       retries)
 
 
-_HELPERS = (_clip, _floored, _stop_force, _friction, _volumes, _check_valve, _relief_valve,
+_HELPERS = (_finite_inputs, _clip, _floored, _stop_force, _friction, _volumes, _check_valve, _relief_valve,
             _assemble, _rhs, _inv4, _delta, _column, _pieces, _moved, _fd_column,
             _inv_columns, _newton_matrix, _tangent_matrix, _solve, _newton_stage, _sdirk2_substep,
             _matmul4, _sdirk2_tangent, _rk4_substep, _advance, _step_run, _simulate_run)
@@ -668,12 +696,23 @@ def _raise(status, info, method, max_halvings, where=""):
 
 
 _NO_JACOBIAN = np.empty((0, 4, 4))
+#: ``status`` of a run whose state or inputs are not finite (the kernel does not step it)
+NONFINITE_INPUT = 3
 
 
-def step(x2, w, d, prm, Ts, substeps, method, max_halvings, retries, jacobian=False):
+class NonFiniteInput(ValueError):
+    """A state or input given to :func:`step` is not finite (internal: the callers that
+    skip the input checks catch it and make them, for the message naming the input)."""
+
+
+def step(x2, w, d, prm, Ts, substeps, method, max_halvings, retries, jacobian=False,
+         total=False):
     """One sample for N runs: x2 (N, 4), w and d (N,); as _stepping._step_unchecked.
     ``retries`` (N,) int64 is incremented by each run's sub-step halvings. With
-    ``jacobian`` (SDIRK2 only): also the Jacobians d out / d x2 (N, 4, 4)."""
+    ``jacobian`` (SDIRK2 only): also the Jacobians d out / d x2 (N, 4, 4); with
+    ``total``: also the halvings of this sample summed over the runs (an int). A
+    non-finite state or input raises :class:`NonFiniteInput` (checked in the kernel:
+    one pass over data the stepper reads anyway)."""
     N = x2.shape[0]
     parallel = N >= PARALLEL_MIN_RUNS and _num_threads() > 1
     kernel = get("step", parallel)
@@ -681,12 +720,16 @@ def step(x2, w, d, prm, Ts, substeps, method, max_halvings, retries, jacobian=Fa
     status = np.empty(N, np.int64)
     info = np.empty(N)
     J = np.empty((N, 4, 4)) if jacobian else _NO_JACOBIAN
-    kernel(np.ascontiguousarray(x2, dtype=float), np.ascontiguousarray(w, dtype=float),
-           np.ascontiguousarray(d, dtype=float), prm, float(Ts), int(substeps),
-           _METHOD_CODES[method], int(max_halvings), out, status, info, retries, J)
-    if status.any():
+    bad, halvings = kernel(
+        np.ascontiguousarray(x2, dtype=float), np.ascontiguousarray(w, dtype=float),
+        np.ascontiguousarray(d, dtype=float), prm, float(Ts), int(substeps),
+        _METHOD_CODES[method], int(max_halvings), out, status, info, retries, J)
+    if bad:
+        if np.any(status == NONFINITE_INPUT):
+            raise NonFiniteInput("a state or an input of the MMP stepper is not finite")
         _raise(status, info, method, max_halvings)
-    return (out, J) if jacobian else out
+    res = (out, J) if jacobian else (out,)
+    return res + (int(halvings),) if total else (res if jacobian else out)
 
 
 def simulate(x0, W, D, prm, Ts, substeps, method, max_halvings):

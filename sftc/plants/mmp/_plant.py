@@ -10,7 +10,7 @@ conventions are the case study's (:mod:`sftc.casestudy`, which re-exports this c
 import numpy as np
 
 from ..._validate import as_int, check_substeps
-from . import _parameters, _physics, _stepping
+from . import _kernels, _parameters, _physics, _stepping
 from ._linear import mmp_equilibrium
 
 __all__ = ["MMPPlant", "K_V", "X0_MM", "DISTURBANCE_FORCE"]
@@ -107,10 +107,10 @@ class MMPPlant:
         ((1, 4), True)
         """
         self._check_options()
-        y, retries = _stepping._step_batch(
+        y, halvings = _stepping._step_batch(
             x, self.K_u * u, DISTURBANCE_FORCE * d, self.params, 1e-3, self.substeps,
             _stepping.DEFAULT_METHOD, _stepping.DEFAULT_MAX_HALVINGS)
-        self.retries += int(retries.sum())
+        self.retries += halvings
         return y
 
     def _check_options(self):
@@ -163,15 +163,26 @@ class MMPPlant:
         """
         self._check_options()
         compiled = _stepping._use_compiled(backend)
+        if compiled and _stepping._batch_arrays(x, u, d):
+            # float arrays of the right shapes: the compiled stepper checks finiteness
+            try:
+                y, J, _, halvings = _stepping._step_jacobian(
+                    x, self.K_u * u, DISTURBANCE_FORCE * d, self.params, 1e-3,
+                    self.substeps, _stepping.DEFAULT_MAX_HALVINGS, True)
+            except _kernels.NonFiniteInput:
+                pass  # the checks below name the input
+            else:
+                self.retries += halvings
+                return y, J
         x = _physics._as_states(x)
         if x.ndim != 2:
             raise ValueError(f"x must have shape (N, 4); found shape {x.shape}")
         w = _physics._as_inputs(self.K_u * np.asarray(u, float), "u", x)
         dd = _physics._as_inputs(DISTURBANCE_FORCE * np.asarray(d, float), "d", x)
-        y, J, retries = _stepping._step_jacobian(
+        y, J, _, halvings = _stepping._step_jacobian(
             np.ascontiguousarray(x), w, dd, self.params, 1e-3, self.substeps,
             _stepping.DEFAULT_MAX_HALVINGS, compiled)
-        self.retries += int(retries.sum())
+        self.retries += halvings
         return y, J
 
     def output(self, x):

@@ -305,43 +305,56 @@ _SUM = np.add.reduce
 
 def _step_jacobian(x, w, d, p, Ts, substeps, max_halvings, compiled):
     """One SDIRK2 sample for N runs and its Jacobians in the state (internal; checked
-    arrays x (N, 4), w, d (N,)): ``(states (N, 4), J (N, 4, 4), retries (N,))``,
-    ``J[i] = d states[i] / d x[i]``, the tangent of the sub-steps taken
-    (:func:`_sdirk2_tangent`), the compiled stepper's or the numpy reference's."""
+    arrays x (N, 4), w, d (N,)): ``(states (N, 4), J (N, 4, 4), retries (N,),
+    halvings)``, ``J[i] = d states[i] / d x[i]``, the tangent of the sub-steps taken
+    (:func:`_sdirk2_tangent`), the compiled stepper's or the numpy reference's, the
+    sub-step halvings per run and their sum."""
     retries = np.zeros(x.shape[0], np.int64)
     if compiled:
-        y, J = _mmp_kernels.step(x, w, d, p._kernel_array, Ts, substeps, "sdirk2",
-                                 max_halvings, retries, jacobian=True)
-        return y, J, retries
+        y, J, halvings = _mmp_kernels.step(x, w, d, p._kernel_array, Ts, substeps,
+                                           "sdirk2", max_halvings, retries, jacobian=True,
+                                           total=True)
+        return y, J, retries, halvings
     S = np.repeat(_EYE4[None], x.shape[0], axis=0)
     y = _step_unchecked(x, w, d, p, Ts, substeps, "sdirk2", max_halvings, retries, S=S)
-    return y, S * np.swapaxes(_SCALE_RATIO, 1, 2), retries  # back: s_i S[i, j] / s_j
+    # back: s_i S[i, j] / s_j
+    return y, S * np.swapaxes(_SCALE_RATIO, 1, 2), retries, int(retries.sum())
+
+
+def _batch_arrays(x, w, d):
+    """Whether x (N, 4), w and d (N,) are float arrays the stepper takes as they are."""
+    n = x.shape[0] if type(x) is np.ndarray and x.ndim == 2 else -1
+    return (n > 0 and x.shape[1] == 4 and x.dtype == _F64
+            and type(w) is np.ndarray and w.dtype == _F64 and w.shape == (n,)
+            and type(d) is np.ndarray and d.dtype == _F64 and d.shape == (n,))
 
 
 def _step_batch(x, w, d, p, Ts, substeps, method, max_halvings):
     """``mmp_step(x, w, d, ..., return_retries=True)`` on a batch, for a caller whose
     options are checked already (a plant stepping with its own ``params``, ``Ts``,
-    ``substeps``, ...; internal).
+    ``substeps``, ...; internal); the halvings summed over the runs (an int).
 
-    The per-sample path of a closed loop: float arrays x (N, 4), w and d (N,) whose sum
-    is finite (then every entry is: a NaN or an infinity makes the sum NaN or infinite)
-    go to the stepper directly; anything else through :func:`mmp_step` and its checks.
-    The same numbers either way.
+    The per-sample path of a closed loop: float arrays x (N, 4), w and d (N,) go to the
+    compiled stepper directly, which checks that they are finite as it reads them
+    (without numba: whose sum is finite, then every entry is); anything else, and
+    non-finite values, through :func:`mmp_step` and its checks and errors. The same
+    numbers either way.
     """
-    n = x.shape[0] if type(x) is np.ndarray and x.ndim == 2 else -1
-    if (n > 0 and x.shape[1] == 4 and x.dtype == _F64
-            and type(w) is np.ndarray and w.dtype == _F64 and w.shape == (n,)
-            and type(d) is np.ndarray and d.dtype == _F64 and d.shape == (n,)
-            and math.isfinite(_SUM(x, None) + _SUM(w) + _SUM(d))):
+    if _batch_arrays(x, w, d):
+        n = x.shape[0]
         retries = np.zeros(n, np.int64)
         if _kernels.numba_available():
-            y = _mmp_kernels.step(x, w, d, p._kernel_array, Ts, substeps, method,
-                                  max_halvings, retries)
-        else:
+            try:
+                return _mmp_kernels.step(x, w, d, p._kernel_array, Ts, substeps, method,
+                                         max_halvings, retries, total=True)
+            except _mmp_kernels.NonFiniteInput:
+                pass  # the checked path below names the input
+        elif math.isfinite(_SUM(x, None) + _SUM(w) + _SUM(d)):
             y = _step_unchecked(x, w, d, p, Ts, substeps, method, max_halvings, retries)
-        return y, retries
-    return mmp_step(x, w, d, p, Ts, substeps, method, "auto", max_halvings,
-                    return_retries=True)
+            return y, int(retries.sum())
+    y, retries = mmp_step(x, w, d, p, Ts, substeps, method, "auto", max_halvings,
+                          return_retries=True)
+    return y, int(np.sum(retries))
 
 
 def mmp_step(x, omega, d=0.0, params=None, Ts=1e-3, substeps=DEFAULT_SUBSTEPS,
