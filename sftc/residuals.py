@@ -107,8 +107,12 @@ def _box_quantile(S, alpha, seed=0):
     lo, hi = sd.max() * one, sd.max() * stats.norm.isf(alpha / (2 * p))
     corr = S / np.outer(sd, sd)
     if np.linalg.eigvalsh(corr).min() > 1e-8:
-        mvn = stats.multivariate_normal(np.zeros(p), corr, seed=seed,
-                                        maxpts=200_000 * p, abseps=1e-3 * alpha, releps=0)
+        opts = dict(maxpts=200_000 * p, abseps=1e-3 * alpha, releps=0)
+        try:
+            mvn = stats.multivariate_normal(np.zeros(p), corr, seed=seed, **opts)
+        except TypeError:  # scipy < 1.16 does not forward them: the frozen law's attributes
+            mvn = stats.multivariate_normal(np.zeros(p), corr, seed=seed)
+            mvn.maxpts, mvn.abseps, mvn.releps = opts.values()
 
         def exceed(k):
             return 1.0 - mvn.cdf(k / sd, lower_limit=-k / sd) - alpha

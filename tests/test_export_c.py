@@ -417,7 +417,10 @@ def test_operating_point_and_feedthrough(tmp_path):
     assert _dev(out["r"].T, Y - fed.plant_C @ res.outputs[:2] - D @ U) < 1e-12
     before = blk.states.copy()
     _, rc = blk.run(Y[:, :1], np.full((1, 1), np.nan))
-    assert rc[0] == 2 and blk.states.tobytes() == before.tobytes()  # EBADU, unchanged
+    # EBADU, and the state unchanged, field by field, bitwise (not the raw bytes: the
+    # struct's padding is undefined, and numpy < 2 copies a structured array by field)
+    assert rc[0] == 2
+    assert all(blk.states[f].tobytes() == before[f].tobytes() for f in before.dtype.names)
 
 
 def test_missing_compiler_skips_or_fails_under_ci(monkeypatch):

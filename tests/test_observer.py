@@ -280,22 +280,36 @@ def test_correct_returns_the_residuals_and_refuses_misuse(obs):
         with_d.correct([1.0, 0.0])
 
 
-def test_batch_steps_are_those_of_the_matrices_bitwise(obs):
-    """batch_correct / batch_advance (with its cached contiguous transposes) give the numbers of (19) written with the matrices' transposed views, bitwise
-    (the campaigns' metrics of the UIO must not change), and see a rebound matrix."""
+def test_batch_steps_are_those_of_the_matrices(obs):
+    """batch_correct / batch_advance (with its cached contiguous transposes) give the
+    numbers of (19) written with the matrices' transposed views, to rounding, and see a
+    rebound matrix. Bitwise equality is not asserted: whether a matmul with a contiguous
+    copy and one with a transposed view take the same BLAS kernel depends on numpy (equal
+    under numpy 2.4, where the campaigns were compared; not under 1.24)."""
     rng = np.random.default_rng(3)
     nz, p = obs.H.shape
     C = obs.descriptor.C
+    a = np.abs
+
+    def advance(Z, y, u, L):
+        want = (Z @ obs.SA.T - (Z @ C.T) @ obs.L1.T) + u @ obs.SB.T + y @ L.T
+        # the rounding of every product and sum: a few eps times the sum of |terms|
+        size = (a(Z) @ a(obs.SA.T) + (a(Z) @ a(C.T)) @ a(obs.L1.T) + a(u) @ a(obs.SB.T)
+                + a(y) @ a(L.T))
+        return want, 4 * (nz + p + obs.ncontrols) * np.finfo(float).eps * size
+
     for trial in range(200):
         N = int(rng.integers(1, 40))
         scale = 10.0 ** rng.uniform(-6, 3)
         Z, y = rng.normal(size=(N, nz)) * scale, rng.normal(size=(N, p))
         u = rng.normal(size=(N, obs.ncontrols))
-        want = (Z @ obs.SA.T - (Z @ C.T) @ obs.L1.T) + u @ obs.SB.T + y @ obs.L.T
-        assert np.array_equal(obs.batch_advance(Z, Z, y, u), want)
-        assert np.array_equal(obs.batch_correct(Z, y), Z + y @ obs.H.T)
+        want, tol = advance(Z, y, u, obs.L)
+        assert np.all(np.abs(obs.batch_advance(Z, Z, y, u) - want) <= tol)
+        got = obs.batch_correct(Z, y)
+        assert np.all(np.abs(got - (Z + y @ obs.H.T))
+                      <= 4 * p * np.finfo(float).eps * (a(Z) + a(y) @ a(obs.H.T)))
     other = sftc.UnknownInputObserver(obs.descriptor, obs.L1, obs.H)
     other.batch_advance(Z, Z, y, u)  # caches its transposes
     other.L = 2.0 * obs.L
-    assert np.array_equal(other.batch_advance(Z, Z, y, u), (
-        Z @ obs.SA.T - (Z @ C.T) @ obs.L1.T) + u @ obs.SB.T + y @ (2.0 * obs.L).T)
+    want, tol = advance(Z, y, u, 2.0 * obs.L)
+    assert np.all(np.abs(other.batch_advance(Z, Z, y, u) - want) <= tol)
