@@ -240,6 +240,24 @@ def _pooled_rate(row, scale=100, fmt=".2f"):
             f"{math.ceil(scale * hi * q) / q:.{digits}f}] %")
 
 
+def _pooled_span(rows, scale=100, fmt=".0f"):
+    """The false-alarm rates of several rows: ``96 % (pooled per fault; every 95 %
+    Clopper-Pearson interval within [95, 97] %)``; the means over runs, marked, for a
+    results file written before the counts."""
+    import math
+
+    if not all(math.isfinite(r.get("false_alarm_pooled", math.nan)) for r in rows):
+        means = [scale * _mean(r, "false_alarm_rate") for r in rows]
+        return f"{span(means, fmt)} % (mean over runs)"
+    digits = int(fmt.strip(".f"))
+    q = 10.0 ** digits
+    lo = math.floor(scale * min(r["false_alarm_ci"][0] for r in rows) * q) / q
+    hi = math.ceil(scale * max(r["false_alarm_ci"][1] for r in rows) * q) / q
+    return (f"{span([scale * r['false_alarm_pooled'] for r in rows], fmt)} % (pooled per "
+            f"fault; every 95 % Clopper-Pearson interval within [{lo:.{digits}f}, "
+            f"{hi:.{digits}f}] %)")
+
+
 def _grouped(items, fmt):
     """``a and b (1.1x), c (1.3x)``: names grouped by their printed value, in order."""
     groups = {}
@@ -314,8 +332,7 @@ def campaign_block(res):
         + "- **paper (one sensor) with measurement noise: every Kalman filter wins by far** "
         f"(fault\n  RMSE {span(paper_filters, '.2g')} mm against {span(paper_uio, '.2g')} "
         "mm for the paper's observer, which alarms on "
-        f"{' to '.join(sorted({_pooled_rate(r, fmt='.0f') for r in paper_fa}))} of\n  the "
-        "fault-free time, pooled per fault with its 95 % Clopper-Pearson interval): the "
+        f"{_pooled_span(paper_fa)} of\n  the fault-free time): the "
         "paper's observer never corrects an error (L = 0), and its\n  first estimate "
         "multiplies the first sample's noise by about 625. Without noise (the\n  paper's "
         "own setting) UIO and EKF are equivalent.\n"
