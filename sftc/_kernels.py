@@ -227,14 +227,17 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
     H y_0`` from the first measurement, computed here (``Z0`` is then not read);
     otherwise ``Z0`` holds ``z_0``.
 
-    The input checks that cost a pass over every sample are made here, one vectorised
-    pass over each input row before the time loop (in the time loop they cost 2 of its
-    28 ns per step), and decided by the caller afterwards: run ``i`` writes to
-    ``chk[i]`` five flags, 1 where a check failed: (0) a step of ``t`` differs from its
-    first by more than 1e-6 of it or is not finite, (1-4) a value of ``R``, ``S``,
-    ``Dist`` or ``V`` it read is not finite. Run 0 checks ``t`` and the inputs every run
-    shares (a run axis of length 1). Returns the number of flags set: when it is not 0
-    the caller makes the checks again in numpy for their messages
+    The input checks that cost a pass over every sample are made here and decided by
+    the caller afterwards: the spacing of ``t`` in one pass before the time loop (run 0),
+    each value of ``R``, ``S``, ``Dist`` and ``V`` where the time loop reads it (one
+    subtraction, comparison and integer add off the loop's critical path: about 0.7 ns
+    per step on the paper loop, against about 2 ns for a separate pass over each input
+    row before the time loop, which an and-reduction of booleans made; measured against
+    the numba reference of ``benchmarks/speed.py``). Run ``i`` writes to ``chk[i]`` five
+    flags, 1 where a check failed: (0) a step of ``t`` differs from its first by more
+    than 1e-6 of it or is not finite (run 0 only), (1-4) a value of ``R``, ``S``,
+    ``Dist`` or ``V`` it read is not finite. Returns the number of flags set: when it is
+    not 0 the caller makes the checks again in numpy for their messages
     (``sftc._closed_loop.check_deferred``).
 
     Why one long function: numba compiles it as one kernel, and each time step's six
@@ -317,40 +320,21 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
             for a in range(nb):
                 z[a] = Z0[i, a]
         left = 0  # samples of hold left
-        # 0. the checks of the inputs (see the docstring): run 0 checks t and the rows
-        #    every run shares, each run its own rows; (v - v) == 0 exactly when v is
-        #    finite, and an and-reduction over a row vectorises
-        ok = True
+        # 0. the checks of the inputs (see the docstring): run 0 checks t in one pass
+        #    before the time loop; the inputs are checked where the time loop reads them,
+        #    each value v as (v - v) != 0 (exactly when v is not finite), counted
+        nbad = 0
         if i == 0 and T > 1:
             dt0 = t[1] - t[0]
             tol = 1e-6 * dt0
             for k in range(T - 1):
                 step = t[k + 1] - t[k]
-                ok &= (step - dt0 <= tol) & (dt0 - step <= tol)
-        chk[i, 0] = not ok
-        ok = True
-        if i == 0 or R.shape[0] > 1:
-            for c in range(nl):
-                for k in range(T):
-                    ok &= (R[iR, c, k] - R[iR, c, k]) == 0.0
-        chk[i, 1] = not ok
-        ok = True
-        if i == 0 or S.shape[0] > 1:
-            for j in range(q):
-                for k in range(T):
-                    ok &= (S[iS, j, k] - S[iS, j, k]) == 0.0
-        chk[i, 2] = not ok
-        ok = True
-        if i == 0 or Dist.shape[0] > 1:
-            for k in range(T):
-                ok &= (Dist[iD, k] - Dist[iD, k]) == 0.0
-        chk[i, 3] = not ok
-        ok = True
-        if noise and (i == 0 or V.shape[0] > 1):
-            for r in range(p):
-                for k in range(T):
-                    ok &= (V[iV, r, k] - V[iV, r, k]) == 0.0
-        chk[i, 4] = not ok
+                nbad += not ((step - dt0 <= tol) & (dt0 - step <= tol))
+        chk[i, 0] = nbad != 0
+        nR = 0  # the non-finite values of R, S, Dist, V read
+        nS = 0
+        nD = 0
+        nV = 0
         on_i = mask[i]  # read once per run, not per step
         yfb = 0.0  # y[fb] and yc[fb] as scalars: the feedback path, which is the
         ycfb = 0.0  # loop's critical path, makes no round trip through memory
@@ -365,9 +349,13 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                     for a in range(1, n):
                         acc += C[r, a] * x[a]
                 for j in range(q):
-                    acc += Fs[r, j] * S[iS, j, k]
+                    sv = S[iS, j, k]
+                    nS += (sv - sv) != 0.0
+                    acc += Fs[r, j] * sv
                 if noise:
-                    acc += V[iV, r, k]
+                    vv = V[iV, r, k]
+                    nV += (vv - vv) != 0.0
+                    acc += vv
                 y[r] = acc
                 if r == fb0:
                     yfb = acc
@@ -383,6 +371,19 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                 for r in range(p):
                     acc += H[a, r] * y[r]
                 xhat[a] = acc
+            # the stores of what steps 1-2 give, here (stored at the step's end, they
+            # cost about 1 ns per step more: benchmarks/speed.py, the numba reference)
+            if r_pos:
+                pos[i, k] = x[pidx]
+            if r_x:
+                for a in range(n):
+                    states[i, a, k] = x[a]
+            if r_xh:
+                for a in range(nm):
+                    xh[i, a, k] = xhat[a]
+            if r_sh:
+                for j in range(qo):
+                    sh[i, j, k] = xhat[nm + j]
             # 3. residual and alarm
             rmax = 0.0
             for r in range(p):
@@ -423,7 +424,9 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
             # 5. PIDs (sftc.pid: backward Euler I, backward difference D, e_{-1} = e_0);
             #    loop 0's state in scalars (the critical path y -> u -> x), the others'
             #    in arrays
-            e = R[iR, 0, k] - ycfb
+            rv = R[iR, 0, k]
+            nR += (rv - rv) != 0.0
+            e = rv - ycfb
             if k == 0:
                 ep0 = e
             pterm = Kp0 * e
@@ -446,7 +449,9 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
             ep0 = e
             uo0 = u0 - uop0
             for c in range(1, nl):
-                e = R[iR, c, k] - yc[fb[c]]
+                rv = R[iR, c, k]
+                nR += (rv - rv) != 0.0
+                e = rv - yc[fb[c]]
                 if k == 0:
                     e_prev[c] = e
                 pterm = Kp[c] * e
@@ -489,6 +494,8 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                 for r in range(p):
                     acc += L[a, r] * y[r]
                 zn[a] = acc
+            dv = Dist[iD, k]
+            nD += (dv - dv) != 0.0
             for a in range(n):
                 acc = A[a, 0] * x[0]  # (A x + B u) + W d, the numpy loop's order
                 for b in range(1, n):
@@ -496,13 +503,8 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                 bu = B[a, 0] * u0
                 for c in range(1, nl):
                     bu += B[a, c] * u[c]
-                xn[a] = (acc + bu) + Dd[a, 0] * Dist[iD, k]
-            # 7. record (all stores together, after the arithmetic of the step)
-            if r_pos:
-                pos[i, k] = x[pidx]
-            if r_x:
-                for a in range(n):
-                    states[i, a, k] = x[a]
+                xn[a] = (acc + bu) + Dd[a, 0] * dv
+            # 7. record the rest (after the arithmetic of the step)
             for r in range(p):
                 if r_meas:
                     meas[i, r, k] = y[r]
@@ -510,12 +512,6 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                     res[i, r, k] = r_k[r]
                 if r_comp:
                     comp[i, r, k] = yc[r]
-            if r_xh:
-                for a in range(nm):
-                    xh[i, a, k] = xhat[a]
-            if r_sh:
-                for j in range(qo):
-                    sh[i, j, k] = xhat[nm + j]
             if r_fb:
                 for c in range(nl):
                     fbk[i, c, k] = yc[fb[c]]
@@ -529,6 +525,10 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                     ctrl[i, c, k] = u[c]
             z, zn = zn, z  # swap the buffers instead of copying
             x, xn = xn, x
+        chk[i, 1] = nR != 0
+        chk[i, 2] = nS != 0
+        chk[i, 3] = nD != 0
+        chk[i, 4] = nV != 0
     bad = 0
     for i in range(N):
         for c in range(5):
