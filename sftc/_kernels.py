@@ -336,8 +336,12 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
         nD = 0
         nV = 0
         on_i = mask[i]  # read once per run, not per step
-        yfb = 0.0  # y[fb] and yc[fb] as scalars: the feedback path, which is the
-        ycfb = 0.0  # loop's critical path, makes no round trip through memory
+        # y[fb] and yc[fb] as scalars: the feedback path, which is the loop's critical
+        # path, makes no round trip through memory (read from the array after a store to
+        # another array, whose addresses the compiler cannot tell apart, y[fb] costs a
+        # store-to-load forwarding: about 1 ns per step against the numba reference)
+        yfb = 0.0
+        ycfb = 0.0
         for k in range(T):
             # 1. measurement (C x + Fs s) + v, the numpy loop's order
             for r in range(p):
@@ -369,27 +373,14 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
             for a in range(nb):
                 acc = z[a]
                 for r in range(p):
-                    acc += H[a, r] * y[r]
+                    acc += H[a, r] * (yfb if r == fb0 else y[r])
                 xhat[a] = acc
-            # the stores of what steps 1-2 give, here (stored at the step's end, they
-            # cost about 1 ns per step more: benchmarks/speed.py, the numba reference)
-            if r_pos:
-                pos[i, k] = x[pidx]
-            if r_x:
-                for a in range(n):
-                    states[i, a, k] = x[a]
-            if r_xh:
-                for a in range(nm):
-                    xh[i, a, k] = xhat[a]
-            if r_sh:
-                for j in range(qo):
-                    sh[i, j, k] = xhat[nm + j]
             # 3. residual and alarm
             rmax = 0.0
             for r in range(p):
                 j0 = rsel[r]
                 if j0 >= 0:
-                    acc = y[r] - xhat[j0]
+                    acc = (yfb if r == fb0 else y[r]) - xhat[j0]
                 else:
                     acc = y[r]
                     for a in range(nb):
@@ -421,6 +412,20 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                     yc[r] = ycfb
                 else:
                     yc[r] = y[r] - corr
+            # the stores of what steps 1-2 give, here, before the arithmetic that follows
+            # (at the step's end they cost about 1 ns per step more against the numba
+            # reference of benchmarks/speed.py)
+            if r_pos:
+                pos[i, k] = x[pidx]
+            if r_x:
+                for a in range(n):
+                    states[i, a, k] = x[a]
+            if r_xh:
+                for a in range(nm):
+                    xh[i, a, k] = xhat[a]
+            if r_sh:
+                for j in range(qo):
+                    sh[i, j, k] = xhat[nm + j]
             # 5. PIDs (sftc.pid: backward Euler I, backward difference D, e_{-1} = e_0);
             #    loop 0's state in scalars (the critical path y -> u -> x), the others'
             #    in arrays
@@ -492,7 +497,7 @@ def _closed_loop_linear(A, B, C, Dd, Fs, SA, L1, Cb, H, L, SB, Fo, Cres, thr, lo
                     su += SB[a, c] * uo[c]
                 acc += su
                 for r in range(p):
-                    acc += L[a, r] * y[r]
+                    acc += L[a, r] * (yfb if r == fb0 else y[r])
                 zn[a] = acc
             dv = Dist[iD, k]
             nD += (dv - dv) != 0.0
