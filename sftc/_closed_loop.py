@@ -177,6 +177,12 @@ class Compiled:
         self.dt, self.Fs = pids[0].dt, np.ascontiguousarray(Fs)
         self.hold, self.pidx = int(hold), int(plant.position_index)
         self.kernels = {}
+        # the arguments that are the same at every call, as one tuple each side of the
+        # signals (one tuple concatenation per call instead of a 40-item argument list)
+        self.model_args = (*self.first, self.Fs, *self.second)
+        self.loop_args = (self.loops, self.dt)
+        self.flag_args = (self.hold, self.pidx, self.rec_flags)
+        self.no_z0 = np.empty((1, 1))  # never read (z_exact) nor written by the kernel
 
     def run(self, thr, R, S, Dist, V, X, Z, mask, out, t):
         """Run the loop; returns the number of input checks the kernel flagged (then
@@ -198,10 +204,11 @@ class Compiled:
             fbk = fbk[:, None, :]
         if u.ndim == 2:
             u = u[:, None, :]
-        return kernel(*self.first, self.Fs, *self.second, thr, self.loops, self.dt,
+        z_exact = Z is None
+        return kernel(*self.model_args, thr, *self.loop_args,
                       R, _lead(S), _lead(Dist), _lead(V) if self.dims["noise"] else V,
-                      c(X), np.empty((1, 1)) if Z is None else c(Z), Z is None, c(mask),
-                      self.hold, self.pidx, self.rec_flags,
+                      c(X), self.no_z0 if z_exact else c(Z), z_exact, c(mask),
+                      *self.flag_args,
                       out["position"], out["measured"], out["compensated"], fbk,
                       out["xhat"], out["shat"], out["residual"], out["alarm"], u,
                       out["states"], out["compensating"], t, np.empty((N, 5)))

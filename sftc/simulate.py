@@ -97,6 +97,7 @@ True
 True
 """
 
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -708,6 +709,8 @@ def _fault_matrix(Fs, observer, fault, p):
 
 def _compensation_mask(sftc):
     """``sftc`` as a 1-D bool array (compensation on or off per run)."""
+    if sftc is True or sftc is False:  # the common case, without numpy's checks
+        return np.full(1, sftc)
     mask = np.asarray(sftc)
     if mask.dtype != bool:  # a string is truthy: "off" must not switch it on
         if mask.dtype.kind not in "iu" or not np.isin(mask, (0, 1)).all():
@@ -732,7 +735,10 @@ def _initial_states(initial_state, N, n):
     except (TypeError, ValueError):
         raise ValueError(f"initial_state must be an array of numbers of shape ({n},) or "
                          f"({N}, {n}); found {describe(initial_state)}") from None
-    if not np.isfinite(X).all():
+    # a few values (one run's state): checked in Python, a numpy reduction costs more
+    # than the values (the per-call set-up of a short compiled loop)
+    if not (all(map(math.isfinite, X.ravel().tolist())) if X.size <= 64
+            else np.isfinite(X).all()):
         raise ValueError("initial_state must be finite; found non-finite values")
     return X
 
@@ -753,6 +759,10 @@ def _runs(value, inner):
     """The run count a signal implies (1 when it has no run axis)."""
     if value is None:
         return 1
+    if type(value) is np.ndarray:  # np.ndim's dispatch costs more than the attribute
+        nd = value.ndim
+        return int(value.shape[0]) if nd == 3 or (nd == 2 and (
+            inner is None or value.shape[0] != inner)) else 1
     try:
         nd = np.ndim(value)
     except ValueError:  # a ragged sequence: _batch refuses it, naming the argument
