@@ -13,7 +13,7 @@ from ._loop import check_steps, step_range
 from .plants.base import LinearPlant
 
 __all__ = ["BOOLEAN", "RECORDABLE", "check_deferred", "check_record", "dummies", "fast_supported",
-           "uio_class", "Compiled"]
+           "uio_class", "Compiled", "OutputPlan"]
 
 
 _DEFERRED = ("reference", "fault", "disturbance", "noise")
@@ -78,6 +78,29 @@ def dummies():
         _DUMMIES.update({name: shared[(2 if name in _RUN_BY_TIME else 3, name in BOOLEAN)]
                          for name in RECORDABLE})
     return dict(_DUMMIES)
+
+
+class OutputPlan:
+    """The outputs of a prepared compiled loop, from the outputs one call made: per
+    recorded signal its shape between the run and time axes and its dtype, the others'
+    dummies; :meth:`make` allocates a call's outputs, :meth:`signals` returns them with
+    None for the signals not recorded (the per-call set-up without rebuilding either)."""
+
+    def __init__(self, out, keep):
+        self.alloc = tuple((name, out[name].shape[1:-1], out[name].dtype) for name in keep)
+        self.dummy = {name: a for name, a in out.items() if name not in keep}
+        self.absent = dict.fromkeys(self.dummy)
+
+    def make(self, N, T):
+        out = dict(self.dummy)
+        for name, inner, dtype in self.alloc:
+            out[name] = np.empty((N, *inner, T), dtype)
+        return out
+
+    def signals(self, out):
+        """The keyword arguments of ``ClosedLoopSignals`` that ``out`` gives."""
+        kept = {name: out[name] for name, _, _ in self.alloc}
+        return {**self.absent, **kept}
 
 
 def _lead(arr):

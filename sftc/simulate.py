@@ -105,7 +105,7 @@ import numpy as np
 
 from . import _kernels
 from ._closed_loop import (RECORDABLE, check_deferred, check_record,  # noqa: F401
-                           fast_supported, uio_class, Compiled)
+                           fast_supported, uio_class, Compiled, OutputPlan)
 from ._controllers import batch_reference, controller_law, reference_runs
 from ._controllers import start as start_controller
 from ._loop import check_timing, pid_settings
@@ -457,7 +457,8 @@ def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, 
         if flagged:
             check_deferred(timepts, loop.given())
         if key is not None and z_exact and loop.nd == 1:
-            _prepare(key, _Prepared(plant_in, observer, loop, est, cl, keep, law, dt))
+            _prepare(key, _Prepared(plant_in, observer, loop, est, cl, OutputPlan(out, keep),
+                                    law, dt))
     else:
         if backend == "numba":
             _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
@@ -520,12 +521,11 @@ class _Prepared:
     only checks and broadcasts its signals (:meth:`_Loop.take`), with the same errors in
     the same order, and runs the kernel. Keeps no signal of the call that made it."""
 
-    def __init__(self, plant_in, observer, loop, est, compiled, keep, law, dt):
+    def __init__(self, plant_in, observer, loop, est, compiled, plan, law, dt):
         self.plant_in, self.observer, self.observer_Fs = plant_in, observer, observer.Fs
         signals = ("R", "S", "Dist", "V", "X", "sftc_mask", "N", "_given", "timepts", "T")
         self.loop = {k: v for k, v in loop.__dict__.items() if k not in signals}
-        self.est = _Sizes(est.nm, est.qo)
-        self.threshold, self.compiled, self.keep, self.law = est.threshold, compiled, keep, law
+        self.threshold, self.compiled, self.plan, self.law = est.threshold, compiled, plan, law
         self.spacing = dt
 
     def run(self, timepts, reference, fault, disturbance, noise, sftc, initial_state):
@@ -539,17 +539,12 @@ class _Prepared:
         loop.__dict__.update(self.loop)
         loop.timepts, loop.T = t, t.shape[0]
         loop.take(reference, fault, disturbance, noise, sftc, initial_state, False)
-        out = outputs(loop, self.est, self.keep, True)
+        out = self.plan.make(loop.N, loop.T)
         if self.compiled.run(self.threshold, loop.R, loop.S, loop.Dist, loop.V, loop.X, None,
                              loop.sftc_mask, out, t):
             check_deferred(t, loop.given())
-        return _signals(t, loop.R, loop.S, out, self.keep, self.law.controls)
-
-
-@dataclass
-class _Sizes:
-    nm: int
-    qo: int
+        return ClosedLoopSignals(timepts=t, reference=loop.R, fault=loop.S,
+                                 control_inputs=self.law.controls, **self.plan.signals(out))
 
 
 def _may_compile(backend, sensor_fault, plant, observer):
@@ -710,7 +705,7 @@ def _fault_matrix(Fs, observer, fault, p):
 def _compensation_mask(sftc):
     """``sftc`` as a 1-D bool array (compensation on or off per run)."""
     if sftc is True or sftc is False:  # the common case, without numpy's checks
-        return np.full(1, sftc)
+        return np.ones(1, bool) if sftc else np.zeros(1, bool)
     mask = np.asarray(sftc)
     if mask.dtype != bool:  # a string is truthy: "off" must not switch it on
         if mask.dtype.kind not in "iu" or not np.isin(mask, (0, 1)).all():

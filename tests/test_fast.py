@@ -266,3 +266,29 @@ def test_input_checks_inside_the_compiled_loop(N):
     sig = simulate_closed_loop(plant, obs, PAPER_GAINS, record=("position",),
                                **dict(a, Fs=np.zeros((2, 1))))
     assert np.isfinite(sig.position).all()
+
+
+def test_set_up_fast_paths_keep_their_checks_and_numbers(paper_cfg):
+    """The per-call set-up checks a few values in Python and many in numpy
+    (initial_state: one run's state, or 30 runs' 90 values), and takes sftc=True/False
+    without numpy: the same message on both backends either way, and the same numbers
+    as the equivalent array forms."""
+    cfg = paper_cfg
+    T = 40
+    t = np.arange(T) * 1e-3
+    kw = dict(timepts=t, reference=np.ones(T), fault=0.1 * (t > 0.02), Fs=cfg.Fs,
+              threshold=0.05)
+    for backend in ("auto", "numpy"):
+        for x0, N in (([np.inf, 0.0, 0.0], 1),
+                      (np.vstack([np.zeros((29, 3)), [[0.0, 0.0, np.nan]]]), 30)):
+            with pytest.raises(ValueError, match="initial_state must be finite"):
+                simulate_closed_loop(cfg.plant, cfg.observer, PAPER_GAINS, backend=backend,
+                                     initial_state=x0, **dict(kw, reference=np.ones((N, T))))
+        for on in (True, False):
+            a = simulate_closed_loop(cfg.plant, cfg.observer, PAPER_GAINS, backend=backend,
+                                     sftc=on, **kw)
+            b = simulate_closed_loop(cfg.plant, cfg.observer, PAPER_GAINS, backend=backend,
+                                     sftc=np.array([on]), **kw)
+            assert a.position.tobytes() == b.position.tobytes()
+            assert np.array_equal(a.compensating, b.compensating)
+            assert a.compensating.any() == on  # the fault is compensated exactly when on
