@@ -13,7 +13,7 @@ from ._loop import check_steps, step_range
 from .plants.base import LinearPlant
 
 __all__ = ["BOOLEAN", "RECORDABLE", "check_deferred", "check_record", "dummies", "fast_supported",
-           "uio_class", "Compiled"]
+           "uio_class", "Compiled", "OutputPlan"]
 
 
 _DEFERRED = ("reference", "fault", "disturbance", "noise")
@@ -78,6 +78,29 @@ def dummies():
         _DUMMIES.update({name: shared[(2 if name in _RUN_BY_TIME else 3, name in BOOLEAN)]
                          for name in RECORDABLE})
     return dict(_DUMMIES)
+
+
+class OutputPlan:
+    """The outputs of a prepared compiled loop, from the outputs one call made: per
+    recorded signal its shape between the run and time axes and its dtype, the others'
+    dummies; :meth:`make` allocates a call's outputs, :meth:`signals` returns them with
+    None for the signals not recorded (the per-call set-up without rebuilding either)."""
+
+    def __init__(self, out, keep):
+        self.alloc = tuple((name, out[name].shape[1:-1], out[name].dtype) for name in keep)
+        self.dummy = {name: a for name, a in out.items() if name not in keep}
+        self.absent = dict.fromkeys(self.dummy)
+
+    def make(self, N, T):
+        out = dict(self.dummy)
+        for name, inner, dtype in self.alloc:
+            out[name] = np.empty((N, *inner, T), dtype)
+        return out
+
+    def signals(self, out):
+        """The keyword arguments of ``ClosedLoopSignals`` that ``out`` gives."""
+        kept = {name: out[name] for name, _, _ in self.alloc}
+        return {**self.absent, **kept}
 
 
 def _lead(arr):
@@ -177,6 +200,12 @@ class Compiled:
         self.dt, self.Fs = pids[0].dt, np.ascontiguousarray(Fs)
         self.hold, self.pidx = int(hold), int(plant.position_index)
         self.kernels = {}
+        # the arguments that are the same at every call, as one tuple each side of the
+        # signals (one tuple concatenation per call instead of a 40-item argument list)
+        self.model_args = (*self.first, self.Fs, *self.second)
+        self.loop_args = (self.loops, self.dt)
+        self.flag_args = (self.hold, self.pidx, self.rec_flags)
+        self.no_z0 = np.empty((1, 1))  # never read (z_exact) nor written by the kernel
 
     def run(self, thr, R, S, Dist, V, X, Z, mask, out, t):
         """Run the loop; returns the number of input checks the kernel flagged (then
@@ -198,10 +227,11 @@ class Compiled:
             fbk = fbk[:, None, :]
         if u.ndim == 2:
             u = u[:, None, :]
-        return kernel(*self.first, self.Fs, *self.second, thr, self.loops, self.dt,
+        z_exact = Z is None
+        return kernel(*self.model_args, thr, *self.loop_args,
                       R, _lead(S), _lead(Dist), _lead(V) if self.dims["noise"] else V,
-                      c(X), np.empty((1, 1)) if Z is None else c(Z), Z is None, c(mask),
-                      self.hold, self.pidx, self.rec_flags,
+                      c(X), self.no_z0 if z_exact else c(Z), z_exact, c(mask),
+                      *self.flag_args,
                       out["position"], out["measured"], out["compensated"], fbk,
                       out["xhat"], out["shat"], out["residual"], out["alarm"], u,
                       out["states"], out["compensating"], t, np.empty((N, 5)))
