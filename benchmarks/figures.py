@@ -385,7 +385,7 @@ def performance_block(res):
          "loop of the same closed loop, both recording position and shat",
          f"{sp('closed_loop_vs_numba_reference', '.2f')} "
          f"({sp('closed_loop_sftc_recording_two_signals_s', '.2f', 1e3)} vs "
-         f"{sp('closed_loop_numba_reference_s', '.2f', 1e3)} ms)", "<= 1.5"),
+         f"{sp('closed_loop_numba_reference_s', '.2f', 1e3)} ms)", "<= 1.3"),
         (f"`campaign_ns_per_run_step`: {speed['runs'][0]['campaign_runs']} runs x 15 s, "
          "paper model", f"{sp('campaign_ns_per_run_step', '.0f')} ns", "<= 100"),
         ("`observer_step_vs_filterpy_ekf`: filterpy EKF predict+update / UIO `estimate`, "

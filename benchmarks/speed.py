@@ -11,7 +11,7 @@ Keys written by ``--json FILE``:
   ``UnknownInputObserver.to_iosystem``, ``SensorFaultCompensator.to_iosystem``,
   ``PID.to_iosystem``), divided by sftc's ``simulate_closed_loop`` time (goal >= 1000);
 - ``closed_loop_vs_numba_reference``: sftc's time divided by a hand-written numba loop of
-  the same closed loop, both recording position and fault estimate (goal <= 1.5);
+  the same closed loop, both recording position and fault estimate (goal <= 1.3);
 - ``campaign_ns_per_run_step``: a 1000-run closed-loop campaign, 15 s each, paper model
   (goal <= 100); the inputs are drawn before timing;
 - ``observer_step_vs_filterpy_ekf``: filterpy EKF predict+update per step divided by
@@ -438,7 +438,7 @@ def measure(quick=False):
           f"({t_pc:.2f} s vs {t_sftc * 1e3:.2f} ms, agree to {dev:.1e}) | >= 1000 |")
     print(f"| closed_loop_vs_numba_reference | {out['closed_loop_vs_numba_reference']:.2f} "
           f"({t_sftc2 * 1e3:.2f} ms vs {t_nb * 1e3:.2f} ms, both recording position and "
-          f"shat; all signals: {t_sftc * 1e3:.2f} ms) | <= 1.5 |")
+          f"shat; all signals: {t_sftc * 1e3:.2f} ms) | <= 1.3 |")
     print(f"| campaign_ns_per_run_step ({Ncamp} runs x {T} steps) | "
           f"{out['campaign_ns_per_run_step']:.0f} ({t_camp:.2f} s; recording every signal "
           f"{out['campaign_ns_per_run_step_all_signals']:.0f}) | <= 100 |")
