@@ -158,7 +158,7 @@ def _best_gains(sys, hyps, Dd, members, lmi_member_gaps, region, report, options
 
     Returns ``(members, gains, note)``. The gap of pair (i, j) depends on member i alone
     (F4), so the members are chosen one by one; of gaps equal to 1e-6 relative the
-    LMIs' gain, then the smaller weight, is kept.
+    LMIs' gain, then the weight given first, is kept.
     """
     from ..residuals import check_noise_cov
 
