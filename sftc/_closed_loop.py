@@ -10,6 +10,7 @@ import numpy as np
 
 from . import _kernels
 from ._loop import check_steps, step_range
+from ._memo import IdentityCache
 from .plants.base import LinearPlant
 
 __all__ = ["BOOLEAN", "RECORDABLE", "check_deferred", "check_record", "dummies", "fast_supported",
@@ -142,7 +143,7 @@ def uio_class():
     return _UIO[0]
 
 
-_MODELS = {}
+_MODELS = IdentityCache()
 
 
 def _model(plant, observer, Fo, residual, nl):
@@ -150,9 +151,9 @@ def _model(plant, observer, Fo, residual, nl):
     observer, ``Fo``, residual and loop count (both objects are immutable after
     construction; the entry keeps them, so their ids are not reused while it lives)."""
     key = (id(plant), id(observer), id(Fo), residual, nl)
-    entry = _MODELS.get(key)
-    if entry is not None and entry[0] is plant and entry[1] is observer and entry[2] is Fo:
-        return entry[3]
+    model = _MODELS.get(key, plant, observer, Fo)
+    if model is not None:
+        return model
     nb, nm = observer.nstates, observer.nplant
     # the residual's prediction matrix on [xhat; shat]: C_bar = [C, Fs] for (55), [C, 0]
     # for the fault residual (SensorFaultCompensator.residual)
@@ -168,9 +169,7 @@ def _model(plant, observer, Fo, residual, nl):
     second = (c(observer.SA), c(observer.L1), c(observer.descriptor.C), c(observer.H),
               c(observer.L), c(SB), c(Fo), c(Cres))
     model = first, second, _kernels.selectors(plant.C, Cres, Fo)
-    if len(_MODELS) >= 16:  # a few configurations per process: bounded, oldest out
-        del _MODELS[next(iter(_MODELS))]
-    _MODELS[key] = (plant, observer, Fo, model)
+    _MODELS.put(key, (plant, observer, Fo), model)
     return model
 
 

@@ -8,6 +8,7 @@ per signal and step, and the output arrays of both loops.
 import numpy as np
 
 from ._closed_loop import BOOLEAN, RECORDABLE, dummies
+from ._memo import IdentityCache
 from ._validate import check_choice, describe, positive_scalar
 from .detection import SensorFaultCompensator
 
@@ -238,7 +239,7 @@ def position(plant, X):
     return X[:, 0] if f is None else f(X)
 
 
-_CHECKED = {}
+_CHECKED = IdentityCache()
 
 
 def check_observer(observer, plant, X, p, m_plant, controls=(0,), absolute=False):
@@ -249,13 +250,10 @@ def check_observer(observer, plant, X, p, m_plant, controls=(0,), absolute=False
     reused while it lives) and the sizes, and a check that raised is made again."""
     Fs = observer.Fs  # an attribute that may be rebound: part of the key
     key = (id(observer), id(plant), id(Fs), X.shape[1], p, m_plant, controls, absolute)
-    entry = _CHECKED.get(key)
-    if entry is not None and entry[0] is observer and entry[1] is plant and entry[2] is Fs:
-        return entry[3]
-    out = _check_observer(observer, plant, X, p, m_plant, controls, absolute)
-    if len(_CHECKED) >= 16:  # a few configurations per process: bounded, oldest out
-        del _CHECKED[next(iter(_CHECKED))]
-    _CHECKED[key] = (observer, plant, Fs, out)
+    out = _CHECKED.get(key, observer, plant, Fs)
+    if out is None:
+        out = _check_observer(observer, plant, X, p, m_plant, controls, absolute)
+        _CHECKED.put(key, (observer, plant, Fs), out)
     return out
 
 

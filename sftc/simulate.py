@@ -109,6 +109,7 @@ from ._closed_loop import (RECORDABLE, check_deferred, check_record,  # noqa: F4
 from ._controllers import batch_reference, controller_law, reference_runs
 from ._controllers import start as start_controller
 from ._loop import check_timing, pid_settings
+from ._memo import IdentityCache
 from ._numpy_loop import Estimator, outputs, run_numpy
 from ._validate import as_int, as_matrix, brief, describe
 from .pid import PID
@@ -404,9 +405,9 @@ def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, 
     key = _prepared_key(plant, observer, pid, Fs, threshold, residual, feedback,
                         control_inputs, hold, backend, record, observer_initial, Dd,
                         sensor_fault, fault, disturbance, noise)
-    prep = None if key is None else _PREPARED.get(key)
-    if prep is not None and prep.plant_in is plant and prep.observer is observer \
-            and prep.observer_Fs is observer.Fs:
+    prep = None if key is None else _PREPARED.get(key, plant, observer,
+                                                  getattr(observer, "Fs", None))
+    if prep is not None:
         sig = prep.run(timepts, reference, fault, disturbance, noise, sftc, initial_state)
         if sig is not None:
             return sig
@@ -457,8 +458,8 @@ def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, 
         if flagged:
             check_deferred(timepts, loop.given())
         if key is not None and z_exact and loop.nd == 1:
-            _prepare(key, _Prepared(plant_in, observer, loop, est, cl, OutputPlan(out, keep),
-                                    law, dt))
+            _PREPARED.put(key, (plant_in, observer, observer.Fs),
+                          _Prepared(loop, est, cl, OutputPlan(out, keep), law, dt))
     else:
         if backend == "numba":
             _kernels.get("closed_loop_linear")  # raises the ImportError naming the extra
@@ -466,13 +467,7 @@ def _simulate(plant, observer, pid, timepts, reference, fault, Fs, disturbance, 
     return _signals(timepts, loop.R, loop.S, out, keep, law.controls)
 
 
-_PREPARED = {}
-
-
-def _prepare(key, prep):
-    if len(_PREPARED) >= 16:  # a few configurations per process: bounded, oldest out
-        del _PREPARED[next(iter(_PREPARED))]
-    _PREPARED[key] = prep
+_PREPARED = IdentityCache()  # a few configurations per process
 
 
 def _pid_key(pid):
@@ -519,10 +514,10 @@ class _Prepared:
     controller, plant, observer and their sampling time, the kernel, its model and
     settings, the outputs' shapes): a later call with the same ones (:func:`_prepared_key`)
     only checks and broadcasts its signals (:meth:`_Loop.take`), with the same errors in
-    the same order, and runs the kernel. Keeps no signal of the call that made it."""
+    the same order, and runs the kernel. Keeps no signal of the call that made it; the
+    objects it belongs to are kept by its entry in ``_PREPARED``."""
 
-    def __init__(self, plant_in, observer, loop, est, compiled, plan, law, dt):
-        self.plant_in, self.observer, self.observer_Fs = plant_in, observer, observer.Fs
+    def __init__(self, loop, est, compiled, plan, law, dt):
         signals = ("R", "S", "Dist", "V", "X", "sftc_mask", "N", "_given", "timepts", "T")
         self.loop = {k: v for k, v in loop.__dict__.items() if k not in signals}
         self.threshold, self.compiled, self.plan, self.law = est.threshold, compiled, plan, law
