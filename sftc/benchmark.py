@@ -112,7 +112,8 @@ def register(subparsers):
     extra.add_argument("--noise", type=float, default=None, metavar="STD",
                        help=f"measurement noise std, mm (default {DEFAULTS['noise']})")
     extra.add_argument("--batch-size", type=int, default=None, metavar="B",
-                       help=f"seeds per task (default {DEFAULTS['batch_size']})")
+                       help="runs per task, simulated in lock-step (default "
+                       f"{DEFAULTS['batch_size']})")
     extra.add_argument("--kalman", choices=("batched", "filterpy"), default=None,
                        help="Kalman baselines as sftc's batched equations or as filterpy's "
                        f"own objects, one per run (same metrics; default {DEFAULTS['kalman']})")

@@ -6,7 +6,7 @@ disturbances, with or without compensation) in lock-step, one numpy operation pe
 and time step. Per time step k:
 
 1. ``y_k = h(x_k) + F_s s_k + v_k`` (true output, sensor fault, measurement noise), or
-   ``y_k = fault_k(h(x_k) + v_k)`` through the ``sensor_fault`` hook;
+   ``y_k = fault_k(h(x_k) + F_s s_k + v_k)`` through the ``sensor_fault`` hook;
 2. the observer gives ``xhat_k = z_k + H (y_k - y_op)`` (19);
 3. the residual ``r_k`` and alarm ``|r_k| > k`` (55)/(56);
 4. ``y_c,k = y_k - F_s shat_k`` while the alarm is on (or was, less than ``hold``
@@ -68,6 +68,11 @@ through the ``sensor_fault`` hook, an object with
     ``(y_faulty (N, p), s_equivalent (N, q), state)``; ``s_equivalent`` is recorded as
     the run's fault (the ground truth a fault estimate is scored against), e.g.
     ``pinv(Fs) (y_faulty - y)``.
+
+With both ``fault`` and ``sensor_fault`` the two compose: the hook gets
+``h(x_k) + F_s s_k + v_k`` and the recorded fault is ``s_k`` plus the hook's
+``s_equivalent`` (an additive fault on some runs, a stuck sensor on others, in one
+batch: the additive runs are computed exactly as without the hook).
 
 :class:`sftc.campaign.SensorFaultInjector` implements it for additive, gain and stuck-at
 :class:`~sftc.faults.FaultSignal` objects.
@@ -309,9 +314,10 @@ def simulate_closed_loop(plant, observer, pid, *, timepts, reference, fault=None
         Measurement noise, shape (N, p, T) or broadcastable.
     sensor_fault : SensorFaultHook, optional
         Fault injection for faults that depend on the true measurement (stuck-at,
-        gain, ...; see the module docstring); exclusive with ``fault``. The hook gets
-        the healthy noisy measurement of each step and returns the faulty one and the
-        equivalent additive fault, which is recorded in ``signals.fault``.
+        gain, ...; see the module docstring). The hook gets the noisy measurement of
+        each step (with the additive ``fault``, if given) and returns the faulty one
+        and the equivalent additive fault, which is recorded in ``signals.fault``
+        (added to ``fault``, if given).
     sftc : bool or array_like of bool, shape (N,)
         Compensation on (True) or off, per run.
     threshold : float
@@ -564,7 +570,7 @@ class _Loop:
         self.plant, self.timepts, self.sensor_fault = plant, timepts, sensor_fault
         self.T, p = timepts.shape[0], int(plant.noutputs)
         self.p = p
-        _check_hook(sensor_fault, fault)
+        _check_hook(sensor_fault)
         self.Fs = Fs = _fault_matrix(Fs, observer, fault, p)
         q = Fs.shape[1]
         self.nd = nd = int(getattr(plant, "ndisturbances", 1))
@@ -617,6 +623,8 @@ class _Loop:
                                  lambda *a, **k: _batch(*a, finite=finite, **k))
         self.S = np.zeros((N, q, T)) if fault is None else \
             _batch("fault", fault, N, T, inner=q, finite=finite)
+        if fault is not None and self.sensor_fault is not None:
+            self.S = np.array(self.S)  # the hook's equivalent is added: not the caller's
         if disturbance is None:
             self.Dist = np.zeros((N, T) if nd == 1 else (N, nd, T))
         else:
@@ -652,8 +660,10 @@ class _Loop:
         if self.sensor_fault is None:
             return self.output(X, k) + self.S[:, :, k] @ self.Fs.T + v
         N, p, q = self.N, self.p, self.Fs.shape[1]
-        y, s, self.hook_state = self.sensor_fault.step(k, self.output(X, k) + v,
-                                                       self.hook_state)
+        # with an additive fault too: the same sum as without the hook, then the hook
+        y = self.output(X, k) + self.S[:, :, k] @ self.Fs.T + v if self._given[0] else \
+            self.output(X, k) + v
+        y, s, self.hook_state = self.sensor_fault.step(k, y, self.hook_state)
         y = np.asarray(y, float)
         if y.shape != (N, p):
             raise ValueError(f"sensor_fault.step must return y of shape {(N, p)}; found "
@@ -662,20 +672,20 @@ class _Loop:
         if s.shape != (N, q):
             raise ValueError(f"sensor_fault.step must return s of shape {(N, q)} (the "
                              f"equivalent additive fault); found {s.shape} at step {k}")
-        self.S[:, :, k] = s
+        if self._given[0]:
+            self.S[:, :, k] += s
+        else:
+            self.S[:, :, k] = s
         return y
 
 
-def _check_hook(sensor_fault, fault):
+def _check_hook(sensor_fault):
     if sensor_fault is None:
         return
     if not isinstance(sensor_fault, SensorFaultHook):
         raise TypeError("sensor_fault must have methods start() and step(k, y, state) "
                         f"(sftc.simulate.SensorFaultHook); found "
                         f"{type(sensor_fault).__name__}")
-    if fault is not None:
-        raise ValueError("give either fault (additive, through Fs) or sensor_fault; "
-                         "found both")
 
 
 def _fault_matrix(Fs, observer, fault, p):

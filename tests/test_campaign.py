@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("filterpy")
 
 from sftc import campaign as cp  # noqa: E402
-from sftc.faults import bias, gain, make_fault, stuck_at  # noqa: E402
+from sftc.faults import bias, gain, make_fault, ramp, stuck_at  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -92,10 +92,36 @@ def test_injector_acts_on_the_faulty_sensor_only():
     inj = cp.SensorFaultInjector([gain(t, t_on=1.0, factor=3.0)], Fs=[[1.0], [0.0]])
     y, s, _ = inj.step(2, np.array([[1.0, 1.0]]), inj.start())
     assert y.tolist() == [[3.0, 1.0]] and s.tolist() == [[2.0]]
-    with pytest.raises(ValueError, match="share one mode"):
-        cp.SensorFaultInjector([gain(t, 1.0, 2.0), bias(t, 1.0, 1.0)], Fs=[[1.0]])
-    with pytest.raises(ValueError, match="single fault channel"):
+    with pytest.raises(ValueError, match="gain faults need a single fault channel"):
         cp.SensorFaultInjector([gain(t, 1.0, 2.0)], Fs=np.eye(2))
+    with pytest.raises(ValueError, match="stuck faults need a single fault channel"):
+        cp.SensorFaultInjector([bias(t, 1.0, 1.0), stuck_at(t, 1.0)], Fs=np.eye(2))
+
+
+def test_injector_mixed_modes_give_each_run_its_own_modes_numbers():
+    """A batch of additive, gain and stuck faults: every run's y and s bitwise those of
+    a batch of its mode alone, sensor 0 untouched, the state passed in never modified."""
+    t = np.linspace(0.0, 1.0, 41)
+    faults = [bias(t, t_on=0.2, magnitude=0.7), gain(t, t_on=0.3, factor=1.5),
+              stuck_at(t, t_on=0.25, t_off=0.6), ramp(t, t_on=0.1, slope=2.0),
+              stuck_at(t, t_on=0.5, value=-0.4), gain(t, t_on=0.0, factor=0.5)]
+    Fs = [[0.0], [1.0]]
+    Y = np.random.default_rng(1).normal(size=(len(faults), 2, t.size))
+    mixed = cp.SensorFaultInjector(faults, Fs)
+    assert mixed.mode == "mixed"
+    alone = [cp.SensorFaultInjector([f], Fs) for f in faults]
+    st, st1 = mixed.start(), [a.start() for a in alone]
+    for k in range(t.size):
+        before = {key: v.copy() for key, v in st.items()}
+        y, s, new = mixed.step(k, Y[:, :, k], st)
+        for key in before:
+            np.testing.assert_array_equal(st[key], before[key])
+        st = new
+        for i, a in enumerate(alone):
+            yi, si, st1[i] = a.step(k, Y[i:i + 1, :, k], st1[i])
+            np.testing.assert_array_equal(y[i:i + 1], yi)
+            np.testing.assert_array_equal(s[i:i + 1], si)
+    np.testing.assert_array_equal(y[:, 0], Y[:, 0, -1])
 
 
 def _paper_plant():
@@ -518,3 +544,40 @@ def test_run_metrics_refuses_bad_arguments():
         cp.run_metrics(*args, 0, out["fault"], np.zeros((1, 5)))
     with pytest.raises(TypeError, match="estimated must be True or False; found 'no'"):
         cp.run_metrics(*args, 0, out["fault"], out["true_fault"], estimated="no")
+
+
+@pytest.mark.parametrize("config, estimators", [("dual-sensor", ("uio", "ekf", "none")),
+                                                 ("triplex", ("uio-bank",))])
+def test_tasks_spanning_faults_give_the_numbers_of_one_fault_per_task(config, estimators):
+    """A task holds runs of several faults (additive, stuck-at and gain in one batch, the
+    hook composed with the additive path): every run's metrics are bitwise those of a
+    campaign with one fault per task, whose batches hold one mode each."""
+    # seeds 0, 2 fault sensor 2 of triplex, 1, 6 sensor 1: no batch of one run
+    kw = dict(configs=(config,), estimators=estimators, faults=("bias", "stuck_at", "gain"),
+              seeds=(0, 1, 2, 6), t_final=0.4)
+    wide, narrow = cp.Campaign(**kw, batch_size=12), cp.Campaign(**kw, batch_size=4)
+    assert [len(t[2]) for t in wide.tasks()] == [12] * len(estimators)
+    assert all(len({f for f, _ in t[2]}) == 1 for t in narrow.tasks())
+    a = cp.run_campaign(wide, progress=False)
+    b = cp.run_campaign(narrow, progress=False)
+    assert [r["status"] for r in a] == ["ok"] * len(a)
+    for ra, rb in zip(a, b):
+        assert (ra["fault"], ra["seed"]) == (rb["fault"], rb["seed"])
+        assert (ra["batch_size"], rb["batch_size"]) == ((12, 4) if config != "triplex"
+                                                        else (6, 2))
+        for k in cp.METRIC_FIELDS + cp.COUNT_FIELDS:
+            x, y = ra[k], rb[k]
+            assert x == y or (x != x and y != y), (ra["estimator"], ra["fault"], k, x, y)
+
+
+@pytest.mark.parametrize("faults, seeds, batch, sizes", [
+    (7, 20, 100, [70, 70]), (7, 100, 100, [100] * 7), (1, 101, 100, [51, 50]),
+    (2, 3, 4, [3, 3]), (3, 5, 1, [1] * 15), (1, 1, 100, [1])])
+def test_tasks_are_the_fewest_of_near_equal_size(faults, seeds, batch, sizes):
+    names = ("bias", "ramp", "stuck_at", "gain", "intermittent", "noise_burst", "paper")
+    c = cp.Campaign(configs=("paper",), estimators=("uio", "none"), faults=names[:faults],
+                    seeds=seeds, t_final=0.3, batch_size=batch)
+    tasks = c.tasks()
+    assert [len(t[2]) for t in tasks] == sizes * 2
+    assert [(cfg, e, *r) for cfg, e, runs in tasks for r in runs] == c.runs()
+    assert c.task_memory() == max(sizes) * c.n_steps * cp.TASK_BYTES_PER_STEP

@@ -180,12 +180,48 @@ def test_sensor_fault_hook_stuck_sensor_is_held(dual):
     assert np.abs(sig.position[0, -1] - (1.5 + t[-1])) < 0.05
 
 
+def test_fault_and_sensor_fault_compose(dual):
+    """With both, the hook acts on ``h(x) + Fs s + v``: runs where the hook does nothing
+    are bitwise the runs of ``fault`` alone, runs without additive fault bitwise those of
+    the hook alone; the recorded fault is the sum; the caller's array is not written."""
+    sys, obs = dual
+    t = np.arange(300) * 1e-3
+    s_add = np.where(t >= 0.1, 0.3, 0.0)
+    noise = 1e-3 * np.random.default_rng(3).standard_normal((2, 2, t.size))
+
+    class StuckRow1:  # sensor 0 of run 1 held from step 150; run 0 untouched
+        def start(self):
+            return None
+
+        def step(self, k, y, held):
+            yf = y.copy()
+            if k >= 150:
+                held = y[1, 0] if held is None else held
+                yf[1, 0] = held
+            return yf, (yf - y)[:, :1], held
+
+    # the numpy loop for all three (a hook has no compiled loop; the compiled one agrees
+    # with it to rounding, not bitwise)
+    kw = dict(timepts=t, reference=1.5 + t, threshold=0.05, initial_state=[1.5, 0, 0],
+              noise=noise, backend="numpy")
+    fault = np.stack([s_add, np.zeros_like(t)])[:, None, :]  # (N, q, T), run 0 only
+    given = fault.copy()
+    both = simulate_closed_loop(sys, obs, PAPER_GAINS, fault=fault,
+                                sensor_fault=StuckRow1(), **kw)
+    np.testing.assert_array_equal(fault, given)
+    add = simulate_closed_loop(sys, obs, PAPER_GAINS, fault=fault, **kw)
+    hook = simulate_closed_loop(sys, obs, PAPER_GAINS, sensor_fault=StuckRow1(), **kw)
+    for name in ("position", "measured", "shat", "alarm", "control", "fault"):
+        np.testing.assert_array_equal(getattr(both, name)[0], getattr(add, name)[0],
+                                      err_msg=name)
+        np.testing.assert_array_equal(getattr(both, name)[1], getattr(hook, name)[1],
+                                      err_msg=name)
+    assert both.alarm[0].any() and both.alarm[1].any()  # both faults are seen
+
+
 def test_sensor_fault_hook_refusals(dual):
     sys, obs = dual
     t = np.arange(10) * 1e-3
-    with pytest.raises(ValueError, match="either fault .* or sensor_fault; found both"):
-        simulate_closed_loop(sys, obs, PAPER_GAINS, timepts=t, reference=1.0, fault=0.1 * t,
-                             sensor_fault=_Identity(), threshold=0.05)
     with pytest.raises(TypeError, match=r"sensor_fault must have methods start\(\)"):
         simulate_closed_loop(sys, obs, PAPER_GAINS, timepts=t, reference=1.0,
                              sensor_fault=lambda k, y: y, threshold=0.05)

@@ -20,10 +20,14 @@ Estimators (:data:`ESTIMATORS`)
     objects, one per run (``"filterpy"``); both give the same metrics.
 
 Execution
-    Work is cut into tasks of at most ``batch_size`` seeds of one (configuration,
-    estimator, fault); a task simulates its seeds in lock-step (vectorised: one numpy
-    operation per signal and step for the UIO, ``none`` and the batched Kalman filters;
-    with ``kalman="filterpy"`` the EKF/UKF hold one filterpy object per run). Tasks run in-process, or on any ``concurrent.futures.Executor``
+    The runs of one (configuration, estimator), every fault and seed, are cut into the
+    fewest tasks of at most ``batch_size`` runs (:meth:`Campaign.tasks`, sizes within
+    one of each other); a task simulates its runs in lock-step, whatever their faults
+    (vectorised: one numpy operation per signal and step for the UIO, ``none`` and the
+    batched Kalman filters; with ``kalman="filterpy"`` the EKF/UKF hold one filterpy
+    object per run). Additive faults enter through ``fault``, stuck-at and gain faults
+    through the :class:`SensorFaultInjector` hook, composed in one batch (the additive
+    runs computed exactly as in a batch of their own). Tasks run in-process, or on any ``concurrent.futures.Executor``
     (``ProcessPoolExecutor``, Dask's ``Client(...).get_executor()``). The partition into
     tasks depends only on the campaign, and every random signal only on (seed, fault),
     so the numbers are identical whatever the executor.
@@ -58,10 +62,12 @@ Failures
     When a batch
     raises anyway (e.g. in an estimator), its two halves are re-run, recursively, so
     that only the offending runs fail. A task lost by the executor is recorded as failed
-    for all its seeds. The campaign always finishes. The numbers of a run do not depend
-    on the executor; they may depend, at rounding level, on ``batch_size`` (part of the
-    campaign key).
-    With ``run_timeout`` a task of n seeds has ``run_timeout * n`` seconds of
+    for all its runs. The campaign always finishes. The numbers of a run do not depend
+    on the executor, nor on the other runs of its batch (tested bitwise: faults, seeds
+    and batch sizes of two runs or more), with one exception: a batch of a single run,
+    whose matrix products numpy computes with another BLAS routine, gives numbers that
+    differ at rounding level. ``batch_size`` is part of the campaign key.
+    With ``run_timeout`` a task of n runs has ``run_timeout * n`` seconds of
     simulation, checked between steps (``_GuardedPlant``); past it, its runs are
     recorded with ``status="timeout"``.
 
@@ -179,7 +185,8 @@ RESULT_FIELDS = _spec.RESULT_FIELDS
 #: :class:`Campaign` is built
 MAX_STEPS = _spec.MAX_STEPS
 #: largest memory one task may need [bytes] (4 GiB), checked when a :class:`Campaign` is
-#: built: ``min(batch_size, seeds) * (t_final / dt + 1) * TASK_BYTES_PER_STEP``
+#: built: the runs of the largest task (:meth:`Campaign.tasks`) ``* (t_final / dt + 1) *
+#: TASK_BYTES_PER_STEP``
 MAX_TASK_MEMORY = _spec.MAX_TASK_MEMORY
 #: largest number of seeds of a :class:`Campaign` (checked when it is built: a typo such
 #: as ``seeds=10**9`` would otherwise build a billion-run campaign)

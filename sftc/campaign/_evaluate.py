@@ -188,11 +188,29 @@ def _simulate(campaign, cfg, estimator, t, ref, faults, dist, noise, deadline=No
         return sig, S, timed, guard.errors
     # faults that depend on the true measurement (stuck-at, gain): the simulator's
     # sensor_fault hook, which records the equivalent additive fault in sig.fault
-    inj = SensorFaultInjector(faults, Fs)
+    if not any(f.mode == "additive" for f in faults):
+        inj = SensorFaultInjector(faults, Fs)
+        with np.errstate(invalid="ignore"):
+            sig = simulate_closed_loop(guard, timed, _gains(), noise=noise,
+                                       sensor_fault=inj, **common)
+        return sig, sig.fault, timed, guard.errors
+    # both kinds in one batch (a task spans faults): the additive runs through ``fault``,
+    # as in a batch of their own, the others through the hook, which passes the
+    # additive runs on (their fault zero there); the simulator adds the two
+    S = np.stack([np.repeat((f.values if f.mode == "additive" else
+                             np.zeros_like(f.values))[None, :], q, axis=0) for f in faults])
+    inj = SensorFaultInjector([_zero(f) if f.mode == "additive" else f for f in faults], Fs)
     with np.errstate(invalid="ignore"):
-        sig = simulate_closed_loop(guard, timed, _gains(), noise=noise, sensor_fault=inj,
-                                   **common)
+        sig = simulate_closed_loop(guard, timed, _gains(), fault=S, noise=noise,
+                                   sensor_fault=inj, **common)
     return sig, sig.fault, timed, guard.errors
+
+
+def _zero(fault):
+    """An additive fault of zeros on ``fault``'s grid (internal)."""
+    from ..faults import FaultSignal
+
+    return FaultSignal(np.zeros_like(fault.values), [], "zero", mode="additive")
 
 
 def _gains():
@@ -311,34 +329,37 @@ def _failed(campaign, config, estimator, fault, seed, exc, n_steps=0, batch_size
                    n_steps=n_steps, batch_size=batch_size)
 
 
-def _run_batch(campaign, config, estimator_name, fault, seeds, run_timeout=None, keep=()):
-    """Simulate seeds in lock-step (internal; may raise, RunTimeout on time-out). The
-    rows of the seeds in ``keep`` carry their signals under ``"signals"`` (taken off
-    by :func:`sftc.campaign.run_campaign`, its ``keep_signals``)."""
+def _run_batch(campaign, config, estimator_name, runs, run_timeout=None, keep=()):
+    """Simulate the ``runs`` ``(fault, seed)`` in lock-step, whatever their faults
+    (internal; may raise, RunTimeout on time-out). The rows of the runs in ``keep``
+    carry their signals under ``"signals"`` (taken off by
+    :func:`sftc.campaign.run_campaign`, its ``keep_signals``)."""
     cfg = configuration(config, campaign.substeps)
     est = _FACTORIES[estimator_name](cfg, campaign)
-    spec = campaign.fault_spec(fault)
-    t, ref, drawn, failures = _signals(campaign, cfg, spec, seeds)
-    T = t.size
-    out = {s: _failed(campaign, config, estimator_name, fault, s, exc, T, 1)
-           for s, exc in failures}
+    out, drawn = {}, []
+    for fault, seeds in _by_fault(runs):
+        t, ref, got, failures = _signals(campaign, cfg, campaign.fault_spec(fault), seeds)
+        out.update({(fault, s): _failed(campaign, config, estimator_name, fault, s, exc,
+                                        t.size, 1) for s, exc in failures})
+        drawn += [(fault, *d) for d in got]
     if not drawn:
-        return [out[s] for s in seeds]
-    deadline = None if run_timeout is None else time.perf_counter() + run_timeout * len(seeds)
+        return [out[r] for r in runs]
+    T = t.size
+    deadline = None if run_timeout is None else time.perf_counter() + run_timeout * len(runs)
     for group, kw in _groups(config, cfg, est, drawn):
         t0 = time.perf_counter()
-        sig, S, timed, errors = _simulate(campaign, cfg, est, t, ref, [d[1] for d in group],
-                                          np.stack([d[2] for d in group]),
-                                          np.stack([d[3] for d in group]), deadline,
+        sig, S, timed, errors = _simulate(campaign, cfg, est, t, ref, [d[2] for d in group],
+                                          np.stack([d[3] for d in group]),
+                                          np.stack([d[4] for d in group]), deadline,
                                           record=BATCH_RECORD, **kw)
         wall = time.perf_counter() - t0
         N = len(group)
         us = 0.0 if timed is None else 1e6 * timed.seconds / (T * N)
-        for i, (s, f, _, _) in enumerate(group):
+        for i, (fault, s, f, _, _) in enumerate(group):
             if i in errors:
                 k, exc = errors[i]
-                out[s] = _failed(campaign, config, estimator_name, fault, s, exc, T, N)
-                out[s]["error"] = f"at t = {t[k]:.4g} s: {out[s]['error']}"
+                out[fault, s] = _failed(campaign, config, estimator_name, fault, s, exc, T, N)
+                out[fault, s]["error"] = f"at t = {t[k]:.4g} s: {out[fault, s]['error']}"
                 continue
             vals = [sig.position[i], sig.control[i]]
             if est is not None:
@@ -347,16 +368,25 @@ def _run_batch(campaign, config, estimator_name, fault, seeds, run_timeout=None,
                 bad = np.flatnonzero(~np.all(np.isfinite(np.vstack(
                     [np.atleast_2d(v) for v in vals])), axis=0))
                 exc = FloatingPointError(f"non-finite signals from t = {t[bad[0]]:.4g} s")
-                out[s] = _failed(campaign, config, estimator_name, fault, s, exc, T, N)
+                out[fault, s] = _failed(campaign, config, estimator_name, fault, s, exc, T, N)
                 continue
             m = _metrics(campaign, t, sig, i, f, S[i], timed, kw, est is not None)
-            out[s] = _result(campaign, config, estimator_name, fault, s, n_steps=T,
-                             batch_size=N, us_per_step=us, wall_s=wall / N, **m)
-            if s in keep:
-                out[s]["signals"] = {"timepts": t, "reference": sig.reference[i],
-                                     "position": sig.position[i], "shat": sig.shat[i],
-                                     "true_fault": S[i]}
-    return [out[s] for s in seeds]
+            out[fault, s] = _result(campaign, config, estimator_name, fault, s, n_steps=T,
+                                    batch_size=N, us_per_step=us, wall_s=wall / N, **m)
+            if (fault, s) in keep:
+                out[fault, s]["signals"] = {"timepts": t, "reference": sig.reference[i],
+                                            "position": sig.position[i],
+                                            "shat": sig.shat[i], "true_fault": S[i]}
+    return [out[r] for r in runs]
+
+
+def _by_fault(runs):
+    """``[(fault, seeds)]`` of ``runs`` ``(fault, seed)``, faults in order of first
+    appearance (internal)."""
+    by = {}
+    for fault, seed in runs:
+        by.setdefault(fault, []).append(seed)
+    return list(by.items())
 
 
 def _groups(config, cfg, est, drawn):
@@ -373,7 +403,7 @@ def _groups(config, cfg, est, drawn):
     p = cfg.Fs.shape[0]
     by = {}
     for d in drawn:
-        by.setdefault(faulty_sensor(d[0], p), []).append(d)
+        by.setdefault(faulty_sensor(d[1], p), []).append(d)
     return [(group, dict(Fs=np.eye(p)[:, [j]], feedback=j, threshold=0.0,
                          timer=_BankRecorder))
             for j, group in sorted(by.items())]
@@ -520,8 +550,8 @@ def simulate_run(campaign, config, estimator, fault, seed):
     t, ref, drawn, failures = _signals(campaign, cfg, spec, (seed,))
     if failures:
         raise failures[0][1]
-    [(group, kw)] = _groups(config, cfg, est, drawn)
-    _, f, dist, noise = group[0]
+    [(group, kw)] = _groups(config, cfg, est, [(fault, *d) for d in drawn])
+    _, _, f, dist, noise = group[0]
     sig, S, timed, errors = _simulate(campaign, cfg, est, t, ref, [f], dist[None],
                                       noise[None], **kw)
     if errors:
@@ -537,9 +567,10 @@ def simulate_run(campaign, config, estimator, fault, seed):
 def bank_records(campaign, config="triplex", fault=None, seeds=None):
     """Re-simulate the ``uio-bank`` runs of a campaign and return the bank's records.
 
-    The runs are simulated exactly as :func:`run_campaign` simulates them (same batches
-    per faulty sensor, same signals), so their metrics are the results' and their
-    statistics those the results were computed from.
+    The runs are simulated as :func:`run_campaign` simulates them (one batch per faulty
+    sensor, the same signals; a run's numbers do not depend on the other runs of its
+    batch), so their metrics are the results' and their statistics those the results
+    were computed from.
 
     Parameters
     ----------
@@ -581,16 +612,16 @@ def bank_records(campaign, config="triplex", fault=None, seeds=None):
     if failures:
         raise failures[0][1]
     rows = {}
-    for group, kw in _groups(config, cfg, est, drawn):
-        sig, S, timed, errors = _simulate(campaign, cfg, est, t, ref, [d[1] for d in group],
-                                          np.stack([d[2] for d in group]),
-                                          np.stack([d[3] for d in group]), **kw)
+    for group, kw in _groups(config, cfg, est, [(fault, *d) for d in drawn]):
+        sig, S, timed, errors = _simulate(campaign, cfg, est, t, ref, [d[2] for d in group],
+                                          np.stack([d[3] for d in group]),
+                                          np.stack([d[4] for d in group]), **kw)
         if errors:
             raise next(iter(errors.values()))[1]
         alarm, isolated, score = timed.record()
         for i, d in enumerate(group):
-            rows[d[0]] = (kw["feedback"], score[i], alarm[i], isolated[i], d[1].intervals,
-                          _metrics(campaign, t, sig, i, d[1], S[i], timed, kw, True))
+            rows[d[1]] = (kw["feedback"], score[i], alarm[i], isolated[i], d[2].intervals,
+                          _metrics(campaign, t, sig, i, d[2], S[i], timed, kw, True))
     order = [rows[s] for s in seeds]
     return {"timepts": t, "seeds": list(seeds),
             "faulty": np.array([r[0] for r in order]),

@@ -16,23 +16,24 @@ from ._report import CampaignResults
 from ._spec import Campaign
 
 
-def _run_task(campaign, config, estimator, fault, seeds, run_timeout=None, keep=()):
-    """Run one task; on error, its halves (picklable, top level). The rows of the
-    seeds in ``keep`` carry their signals (see ``keep_signals`` of run_campaign)."""
-    seeds = tuple(seeds)
+def _run_task(campaign, config, estimator, runs, run_timeout=None, keep=()):
+    """Run one task, its ``runs`` ``(fault, seed)``; on error, its halves (picklable, top
+    level). The rows of the runs in ``keep`` carry their signals (see ``keep_signals``
+    of run_campaign)."""
+    runs = tuple(runs)
     try:
-        return _run_batch(campaign, config, estimator, fault, seeds, run_timeout, keep)
+        return _run_batch(campaign, config, estimator, runs, run_timeout, keep)
     except RunTimeout as exc:  # every run of the batch: they advance in lock-step
-        budget = f"{run_timeout:g} s per run x {len(seeds)} runs of the batch"
-        return [{**_failed(campaign, config, estimator, fault, s, exc),
+        budget = f"{run_timeout:g} s per run x {len(runs)} runs of the batch"
+        return [{**_failed(campaign, config, estimator, f, s, exc),
                  "status": "timeout", "error": f"RunTimeout: {exc} ({budget})",
-                 "batch_size": len(seeds)} for s in seeds]
+                 "batch_size": len(runs)} for f, s in runs]
     except Exception as exc:
-        if len(seeds) == 1:  # the one run that fails: recorded, not fatal
-            return [_failed(campaign, config, estimator, fault, seeds[0], exc)]
-    half = len(seeds) // 2
-    return (_run_task(campaign, config, estimator, fault, seeds[:half], run_timeout, keep)
-            + _run_task(campaign, config, estimator, fault, seeds[half:], run_timeout, keep))
+        if len(runs) == 1:  # the one run that fails: recorded, not fatal
+            return [_failed(campaign, config, estimator, *runs[0], exc)]
+    half = len(runs) // 2
+    return (_run_task(campaign, config, estimator, runs[:half], run_timeout, keep)
+            + _run_task(campaign, config, estimator, runs[half:], run_timeout, keep))
 
 
 # --------------------------------------------------------------------------- runner
@@ -60,8 +61,8 @@ def _kept_runs(campaign, keep_signals):
 
 
 def _kept(task, keep):
-    """The seeds of a task whose signals are kept (internal)."""
-    return tuple(s for s in task[3] if (*task[:3], s) in keep)
+    """The ``(fault, seed)`` of a task whose signals are kept (internal)."""
+    return tuple(r for r in task[2] if (*task[:2], *r) in keep)
 
 
 def _take_signals(rows, signals):
@@ -118,9 +119,9 @@ def run_campaign(campaign, *, executor=None, progress=None, results=None, resume
     Notes
     -----
     Resume re-runs a partially recorded task whole (and keeps the recorded runs) because
-    a run's numbers, and its ``batch_size`` field, may depend on the batch it was
-    simulated in; so a resumed campaign gives exactly the results of an uninterrupted
-    one (but :data:`TIMING_FIELDS`). With the fsync'ed, one-write-per-task appends a
+    a run's ``batch_size`` field, and in a batch of one run its numbers at rounding
+    level, depend on the batch it was simulated in; so a resumed campaign gives exactly
+    the results of an uninterrupted one (but :data:`TIMING_FIELDS`). With the fsync'ed, one-write-per-task appends a
     partially recorded task only arises from a torn last write.
 
     Runs lost by the executor (a task whose future raises, e.g. a worker lost more
@@ -128,8 +129,8 @@ def run_campaign(campaign, *, executor=None, progress=None, results=None, resume
     results file, so that ``resume`` runs them again. Failed and timed-out runs are
     written, and skipped on resume.
 
-    The time budget of a task of n seeds is ``run_timeout * n`` of wall-clock
-    simulation time (the seeds of a batch advance in lock-step and cannot be timed
+    The time budget of a task of n runs is ``run_timeout * n`` of wall-clock
+    simulation time (the runs of a batch advance in lock-step and cannot be timed
     apart: when the budget is exceeded, every run of the task is recorded as timed
     out; use ``batch_size=1`` for a strictly per-run budget). It is checked between
     simulation steps, by the plant wrapper: a single step that never returns is not
@@ -176,7 +177,7 @@ def run_campaign(campaign, *, executor=None, progress=None, results=None, resume
         return (config, estimator, fault, seed, keys[fault])
 
     tasks = [t for t in campaign.tasks()
-             if not all(key(*t[:3], s) in done_keys for s in t[3])]
+             if not all(key(*t[:2], f, s) in done_keys for f, s in t[2])]
     done, signals = [[r for r in done_keys.values()]], {}
 
     def record(rows, write=True):
@@ -206,8 +207,8 @@ def run_campaign(campaign, *, executor=None, progress=None, results=None, resume
                 try:
                     rows, lost = fut.result(), False
                 except Exception as exc:  # lost worker, pickling error, ...
-                    rows, lost = [_failed(campaign, task[0], task[1], task[2], s, exc)
-                                  for s in task[3]], True
+                    rows, lost = [_failed(campaign, *task[:2], f, s, exc)
+                                  for f, s in task[2]], True
                 record(rows, write=not lost)
     finally:
         if bar is not None:

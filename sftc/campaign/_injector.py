@@ -18,7 +18,8 @@ class SensorFaultInjector:
     Parameters
     ----------
     faults : sequence of FaultSignal
-        One fault per run (N), all on the same grid (T samples).
+        One fault per run (N), all on the same grid (T samples); their modes may
+        differ from run to run.
     Fs : array_like, shape (p, q)
         How the fault enters the measurement. Additive faults enter as ``Fs s_k``;
         gain and stuck-at faults (q = 1 only) act on the sensors where ``Fs`` is
@@ -29,7 +30,9 @@ class SensorFaultInjector:
     Per step (:meth:`step`), with ``y`` the healthy (noisy) measurement:
     additive ``y + Fs s_k``; gain ``y_i (1 + g_k)``; stuck ``y_i`` held at its value
     at the first sample of each active block (or at ``params["value"]``). It returns
-    the equivalent additive fault ``pinv(Fs) (y_faulty - y)`` for the ground truth.
+    the equivalent additive fault ``pinv(Fs) (y_faulty - y)`` for the ground truth
+    (``s_k`` itself for an additive fault). Runs of one mode give the same numbers in a
+    batch of mixed modes as in a batch of their mode alone.
 
     Examples
     --------
@@ -63,21 +66,25 @@ class SensorFaultInjector:
             if not isinstance(f, FaultSignal):
                 raise TypeError(f"faults[{i}] must be a FaultSignal; found "
                                 f"{type(f).__name__}")
-        modes = {f.mode for f in faults}
-        if len(modes) != 1:
-            raise ValueError(f"all faults of a batch must share one mode; found {sorted(modes)}")
-        self.mode = modes.pop()
+        modes = [f.mode for f in faults]
+        kinds = sorted(set(modes))
+        #: the faults' common mode, or "mixed"
+        self.mode = kinds[0] if len(kinds) == 1 else "mixed"
         T = faults[0].values.shape[0]
         if any(f.values.shape[0] != T for f in faults):
             raise ValueError("all faults must have the same number of samples")
-        if self.mode != "additive" and q != 1:
-            raise ValueError(f"{self.mode} faults need a single fault channel (q = 1); "
+        other = [m for m in kinds if m != "additive"]
+        if other and q != 1:
+            raise ValueError(f"{other[0]} faults need a single fault channel (q = 1); "
                              f"found q = {q}")
+        modes = np.array(modes)
+        self._additive, self._gain = modes == "additive", modes == "gain"
+        self._stuck = modes == "stuck"
         self.values = np.stack([f.values for f in faults])  # (N, T)
         self.N, self.T = self.values.shape
         self.channels = np.flatnonzero(np.any(self.Fs != 0, axis=1))
         self.Fs_pinv = np.linalg.pinv(self.Fs)
-        value = [f.params.get("value") if self.mode == "stuck" else None for f in faults]
+        value = [f.params.get("value") if f.mode == "stuck" else None for f in faults]
         self.stuck_value = np.array([np.nan if v is None else float(v) for v in value])
         # per step: masks instead of np.ix_ index grids (the same elements)
         self._on_channel = np.any(self.Fs != 0, axis=1)[None, :]  # (1, p)
@@ -122,6 +129,8 @@ class SensorFaultInjector:
             raise ValueError(f"y must have shape ({self.N}, {self.Fs.shape[0]}) (runs, "
                              f"sensors); found {np.shape(y)}")
         v = self.values[:, k]
+        if self.mode == "mixed":
+            return self._step_mixed(v, y, state)
         if self.mode == "additive":
             yf = y + v[:, None] * self.Fs[:, 0] if self.Fs.shape[1] == 1 else y + \
                 (v[:, None] * np.ones((1, self.Fs.shape[1]))) @ self.Fs.T
@@ -143,3 +152,24 @@ class SensorFaultInjector:
             yf = np.where(active[:, None] & self._on_channel, hold, y)
             state = {"hold": hold, "active": active}
         return yf, (yf - y) @ self.Fs_pinv.T, state
+
+    def _step_mixed(self, v, y, state):
+        """:meth:`step` of a batch of mixed modes (q = 1): each run's row gets the
+        operations of a batch of its mode alone; whole-array operations selected per
+        run by mode, which cost less than indexing the rows (internal)."""
+        y = np.asarray(y, dtype=float)
+        vc = v[:, None]
+        on = self._on_channel
+        yf = np.where(self._additive[:, None], y + vc * self.Fs[:, 0],
+                      np.where(self._gain[:, None] & on, y * (1.0 + vc), y))
+        active = self._stuck & (v != 0)
+        onset = active & ~state["active"]
+        hold = state["hold"]
+        if onset.any():  # a new copy: the state passed in stays as it was
+            fixed = np.where(self._hold_measured, y, self.stuck_value[:, None])
+            hold = hold.copy()
+            hold[onset] = fixed[onset]
+        if active.any():
+            yf = np.where(active[:, None] & on, hold, yf)
+        s = np.where(self._additive[:, None], vc, (yf - y) @ self.Fs_pinv.T)
+        return yf, s, {"hold": hold, "active": active}

@@ -151,7 +151,8 @@ class Campaign:
     randomize_faults : bool
         Draw onset, end and size of each library fault per seed (module docstring).
     batch_size : int
-        Seeds simulated in lock-step in one task.
+        Runs simulated in lock-step in one task (of one configuration and estimator; a
+        task may span faults, see :meth:`tasks`).
     gap : str
         Gap policy of the paper's fault (58).
     substeps : int, optional
@@ -322,7 +323,9 @@ class Campaign:
     def task_memory(self):
         """Memory [bytes] one task needs, as estimated against :data:`MAX_TASK_MEMORY`.
 
-        ``min(batch_size, number of seeds) * n_steps * TASK_BYTES_PER_STEP``.
+        The runs of the largest task of :meth:`tasks` (at most ``batch_size`` of the
+        faults x seeds of a configuration and estimator) ``* n_steps *
+        TASK_BYTES_PER_STEP``.
 
         Examples
         --------
@@ -330,7 +333,12 @@ class Campaign:
         >>> round(c.task_memory() / 2**20)    # MiB: 100 runs x 4001 samples x 512 B
         195
         """
-        return min(self.batch_size, len(self.seeds)) * self.n_steps * TASK_BYTES_PER_STEP
+        return self._task_runs() * self.n_steps * TASK_BYTES_PER_STEP
+
+    def _task_runs(self):
+        """Runs of the largest task (internal; as :meth:`tasks` cuts them)."""
+        n = len(self.faults) * len(self.seeds)
+        return -(-n // -(-n // self.batch_size))
 
     def _check_grid(self):
         """dt against the configurations; samples and memory against the limits."""
@@ -350,7 +358,7 @@ class Campaign:
                 "t_final")
         need = self.task_memory()
         if need > MAX_TASK_MEMORY:
-            runs = min(self.batch_size, len(self.seeds))
+            runs = self._task_runs()
             raise ValueError(
                 f"a task of {runs} runs x {n:,} samples (t_final / dt = {t_final:g} s / "
                 f"{dt:g} s) needs about {need / 2**30:.3g} GiB at {TASK_BYTES_PER_STEP} "
@@ -471,21 +479,33 @@ class Campaign:
                 for f in self.faults for s in self.seeds]
 
     def tasks(self):
-        """The units of work, ``(config, estimator, fault, seeds)``.
+        """The units of work, ``(config, estimator, runs)``, ``runs`` a tuple of ``(fault,
+        seed)``.
 
-        Each holds at most ``batch_size`` seeds.
+        The runs of one (configuration, estimator), in the order of :meth:`runs`, cut into
+        the fewest tasks of at most ``batch_size``, of sizes that differ by at most one.
+        A task may span faults: the runs of a batch advance in lock-step whatever their
+        fault, and the fewer the batches, the less the per-step overhead of the loop. A
+        run's numbers do not depend on the other runs of its batch (but in a batch of
+        one run, see :mod:`sftc.campaign`).
 
         Examples
         --------
         >>> c = Campaign(configs=("paper",), estimators=("uio",), faults=("bias",),
         ...              seeds=2, t_final=0.3, measurement_noise=0.0)
         >>> c.tasks()
-        [('paper', 'uio', 'bias', (0, 1))]
+        [('paper', 'uio', (('bias', 0), ('bias', 1)))]
+        >>> c = Campaign(configs=("paper",), estimators=("uio",), faults=("bias", "ramp"),
+        ...              seeds=3, t_final=0.3, batch_size=4)
+        >>> [len(t[2]) for t in c.tasks()], c.tasks()[0][2][-1]
+        ([3, 3], ('bias', 2))
         """
-        b = self.batch_size
-        return [(c, e, f.name, self.seeds[i:i + b]) for c in self.configs
-                for e in self.estimators for f in self.faults
-                for i in range(0, len(self.seeds), b)]
+        pairs = [(f.name, s) for f in self.faults for s in self.seeds]
+        k = -(-len(pairs) // self.batch_size)
+        size, extra = divmod(len(pairs), k)
+        cuts = [i * size + min(i, extra) for i in range(k + 1)]
+        return [(c, e, tuple(pairs[a:b])) for c in self.configs for e in self.estimators
+                for a, b in zip(cuts, cuts[1:])]
 
 
 def _seq(name, value):
