@@ -780,7 +780,13 @@ class FaultUKF(_AugmentedKalman):
     def _sigma_transition(self, sig, u):
         """The transition of the sigma points sig (M, K, n+q) of M runs (internal)."""
         M, K, nb = sig.shape
-        if self.model is None:
+        if self.model is None and self.nonlinearity is None:
+            # linear: the K points of a run share B u, computed once per run (with one
+            # input, m = 1, each entry is one product: the numbers of repeating u K
+            # times, at a quarter of the cost)
+            sf = (sig.reshape(M * K, nb) @ self.Abar.T).reshape(M, K, nb)
+            sf += (u @ self.Bbar.T)[:, None, :]
+        elif self.model is None:
             sf = self.batch_transition(sig.reshape(M * K, nb), np.repeat(u, K, axis=0))
             sf = sf.reshape(M, K, nb)
         else:
