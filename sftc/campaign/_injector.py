@@ -142,16 +142,21 @@ class SensorFaultInjector:
         else:
             y = np.asarray(y, dtype=float)
             active = v != 0
-            onset = active & ~state["active"]
-            hold = state["hold"]
-            if onset.any():  # a new copy: the state passed in stays as it was
-                fixed = np.where(self._hold_measured, y, self.stuck_value[:, None])
-                hold = hold.copy()
-                hold[onset] = fixed[onset]
+            state = {"hold": self._held(y, active, state), "active": active}
             # the sensors of Fs of the active runs read the held values
-            yf = np.where(active[:, None] & self._on_channel, hold, y)
-            state = {"hold": hold, "active": active}
+            yf = np.where(active[:, None] & self._on_channel, state["hold"], y)
         return yf, (yf - y) @ self.Fs_pinv.T, state
+
+    def _held(self, y, active, state):
+        """The held values after this step: set at the onsets of the ``active`` runs, in
+        a new array (the state passed in stays as it was; internal)."""
+        onset = active & ~state["active"]
+        hold = state["hold"]
+        if onset.any():
+            fixed = np.where(self._hold_measured, y, self.stuck_value[:, None])
+            hold = hold.copy()
+            hold[onset] = fixed[onset]
+        return hold
 
     def _step_mixed(self, v, y, state):
         """:meth:`step` of a batch of mixed modes (q = 1): each run's row gets the
@@ -163,12 +168,7 @@ class SensorFaultInjector:
         yf = np.where(self._additive[:, None], y + vc * self.Fs[:, 0],
                       np.where(self._gain[:, None] & on, y * (1.0 + vc), y))
         active = self._stuck & (v != 0)
-        onset = active & ~state["active"]
-        hold = state["hold"]
-        if onset.any():  # a new copy: the state passed in stays as it was
-            fixed = np.where(self._hold_measured, y, self.stuck_value[:, None])
-            hold = hold.copy()
-            hold[onset] = fixed[onset]
+        hold = self._held(y, active, state)
         if active.any():
             yf = np.where(active[:, None] & on, hold, yf)
         s = np.where(self._additive[:, None], vc, (yf - y) @ self.Fs_pinv.T)
