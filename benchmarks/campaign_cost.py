@@ -27,7 +27,7 @@ and prints / writes (``--json``)
   (runs_all - runs_none)`` over ``wall_none / runs_none``;
 - ``us_per_run_step``: per configuration and estimator, the estimator's own time per run
   and step (the ``us_per_step`` of the results, the mean over the runs of the best
-  repetition of ``all``).
+  repetition of ``all``), and ``batch_runs``, the sizes of the batches they ran in.
 
 The numbers go to ``benchmarks/results/campaign_cost.json`` (with the machine;
 ``--results``).
@@ -105,6 +105,8 @@ def measure(runs, reps, t_final, names=tuple(CAMPAIGNS)):
             out["s_per_estimated_run_vs_plant"] = extra / out["s_per_run"]["none"]
     if "all" in names:
         out["us_per_run_step"] = per_estimator(best["all"])
+        # the batches the runs were simulated in (a task spans the faults)
+        out["batch_runs"] = sorted({int(r["batch_size"]) for r in best["all"]})
     return out
 
 

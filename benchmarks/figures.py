@@ -457,8 +457,8 @@ def performance_block(res):
         + "; a run with an\nestimator costs "
         f"{cost['s_per_estimated_run_vs_plant']:.1f}x a run of the plant alone on average. "
         "Estimator time per run and step\n(dual-sensor, in the campaign's batches of "
-        f"{cost['runs_per_fault']} runs, so more per run than in the cost table's batches "
-        "of 100): "
+        f"{'/'.join(map(str, cost['batch_runs']))} runs, the faults x seeds of a "
+        "configuration, against the cost\ntable's batches of 100): "
         + ", ".join(f"{e} {us[e]:.1f}" for e in single if e in us)
         + " us (`ekf-nl`: its Jacobian is the stepper's\ntangent; `ukf-nl`: nine sigma "
         "points through the stepper)."]

@@ -51,7 +51,7 @@ DEFAULTS = {
     "kalman": "batched",
     "t_final": 4.0,
     "noise": 0.002,
-    "batch_size": 100,
+    "batch_size": 200,
 }
 
 
@@ -165,26 +165,33 @@ def campaign_from_args(args):
                     batch_size=opt["batch_size"], kalman=opt["kalman"])
 
 
-def cost_table(campaign, steps=2000):
+#: the batch of the cost table (:func:`cost_table`): a fixed size, so that tables of
+#: campaigns batched differently compare
+COST_BATCH = 100
+
+
+def cost_table(campaign, steps=2000, batch=COST_BATCH):
     """Markdown table of each estimator's cost per step.
 
-    Alone (N = 1) and per run in a batch of ``batch_size`` runs.
+    Alone (N = 1) and per run in a batch of ``batch`` runs (default
+    :data:`COST_BATCH`, whatever the campaign's ``batch_size``).
 
-    Returns ``(markdown, {config: {estimator: {"N=1": us, "N=batch": us}}})``.
+    Returns ``(markdown, {config: {estimator: {"N=1": us, "N=<batch>": us}}})``.
 
     Examples
     --------
     >>> from sftc.campaign import Campaign
     >>> c = Campaign(configs=("paper",), estimators=("uio",), faults=("bias",),
-    ...              seeds=1, t_final=0.3, batch_size=2)
-    >>> md, cost = cost_table(c, steps=20)
+    ...              seeds=1, t_final=0.3)
+    >>> md, cost = cost_table(c, steps=20, batch=2)
     >>> sorted(cost["paper"]["uio"]), cost["paper"]["uio"]["N=1"] > 0
     (['N=1', 'N=2'], True)
     """
+    from ._validate import as_int
     from .campaign import configuration, estimator_cost, make_estimator
 
     rows, data = [], {}
-    N = campaign.batch_size
+    N = as_int("batch", batch)
     for c in campaign.configs:
         cfg = configuration(c, campaign.substeps)
         data[c] = {}

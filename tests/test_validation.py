@@ -87,10 +87,11 @@ def test_campaign_refuses_bad_parameters_up_front(kw, exc, match):
 
 def test_limits_are_boundaries_not_guesses():
     assert cp.MAX_STEPS == 10_000_000 and cp.MAX_TASK_MEMORY == 4 * 2**30
-    # the default campaign: 100 runs x 4001 samples x 512 B = 195 MiB per task
+    # the default campaign: 7 faults x 100 seeds in 4 tasks of 175 runs (batch_size 200)
+    # x 4001 samples x 512 B = 342 MiB per task
     default = cp.Campaign()
-    assert default.n_steps == 4001
-    assert default.task_memory() == 100 * 4001 * cp.TASK_BYTES_PER_STEP
+    assert default.n_steps == 4001 and [len(t[2]) for t in default.tasks()[:4]] == [175] * 4
+    assert default.task_memory() == 175 * 4001 * cp.TASK_BYTES_PER_STEP
     # one run of 8 388 608 samples needs exactly 4 GiB: accepted; one sample more is not
     ok = campaign(seeds=1, t_final=8388.607, randomize_faults=False,
                   faults=(cp.FaultSpec("b", "bias", {"t_on": 1.0, "magnitude": 0.5}),))

@@ -152,7 +152,13 @@ class Campaign:
         Draw onset, end and size of each library fault per seed (module docstring).
     batch_size : int
         Runs simulated in lock-step in one task (of one configuration and estimator; a
-        task may span faults, see :meth:`tasks`).
+        task may span faults, see :meth:`tasks`). The loop's Python costs about 100 us per
+        step of a batch without estimator (measure, PID, fault hook) and 20-200 us more
+        with one, whatever the batch's size, against about 4 us per run and step for the
+        physical MMP's stepper: the default 200 pays it over twice as many runs as 100
+        did (a task of 200 runs of 4 s needs about 200 MB) and stays below the 256 runs
+        from which the MMP stepper runs parallel (which oversubscribes the cores of a
+        process pool).
     gap : str
         Gap policy of the paper's fault (58).
     substeps : int, optional
@@ -212,7 +218,7 @@ class Campaign:
     grace: float = 0.1
     fault_rate: float = 7.5
     randomize_faults: bool = True
-    batch_size: int = 100
+    batch_size: int = 200
     gap: str = "zero"
     substeps: object = 8
     filter_substeps: object = 1
