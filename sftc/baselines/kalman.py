@@ -780,21 +780,18 @@ class FaultUKF(_AugmentedKalman):
     def _sigma_transition(self, sig, u):
         """The transition of the sigma points sig (M, K, n+q) of M runs (internal)."""
         M, K, nb = sig.shape
-        if self.model is None and self.nonlinearity is None:
-            # linear: the K points of a run share B u, computed once per run (with one
-            # input, m = 1, each entry is one product: the numbers of repeating u K
-            # times, at a quarter of the cost)
+        if self.model is None and self.nonlinearity is None:  # linear: B u once per run
+            # (one input: one product per entry, the numbers of repeating u for each point)
             sf = (sig.reshape(M * K, nb) @ self.Abar.T).reshape(M, K, nb)
             sf += (u @ self.Bbar.T)[:, None, :]
         elif self.model is None:
-            sf = self.batch_transition(sig.reshape(M * K, nb), np.repeat(u, K, axis=0))
-            sf = sf.reshape(M, K, nb)
+            sf = self.batch_transition(sig.reshape(M * K, nb),
+                                       np.repeat(u, K, axis=0)).reshape(M, K, nb)
         else:
             # U is upper triangular: the points along the q fault directions have the
             # plant part of the mean, whose transition is computed once (the same numbers
             # as computing it again: the model maps each row on its own)
-            n = self.nplant
-            idx = self._plant_points
+            n, idx = self.nplant, self._plant_points
             sf = sig @ self.Abar.T  # the fault part, A_s s
             xp = self.model.transition(sig[:, idx, :n].reshape(-1, n),
                                        np.repeat(u, idx.size, axis=0)).reshape(M, -1, n)
