@@ -657,13 +657,14 @@ class _Loop:
 
     def measure(self, X, k):
         v = self.V[:, :, k if self._given[2] else 0]
-        if self.sensor_fault is None:
-            return self.output(X, k) + self.S[:, :, k] @ self.Fs.T + v
+        hook = self.sensor_fault
+        # the hook alone gets h(x) + v; with an additive fault, the sum without a hook
+        y = self.output(X, k) + v if hook is not None and not self._given[0] else \
+            self.output(X, k) + self.S[:, :, k] @ self.Fs.T + v
+        if hook is None:
+            return y
         N, p, q = self.N, self.p, self.Fs.shape[1]
-        # with an additive fault too: the same sum as without the hook, then the hook
-        y = self.output(X, k) + self.S[:, :, k] @ self.Fs.T + v if self._given[0] else \
-            self.output(X, k) + v
-        y, s, self.hook_state = self.sensor_fault.step(k, y, self.hook_state)
+        y, s, self.hook_state = hook.step(k, y, self.hook_state)
         y = np.asarray(y, float)
         if y.shape != (N, p):
             raise ValueError(f"sensor_fault.step must return y of shape {(N, p)}; found "

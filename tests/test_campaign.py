@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("filterpy")
 
 from sftc import campaign as cp  # noqa: E402
-from sftc.faults import bias, gain, make_fault, ramp, stuck_at  # noqa: E402
+from sftc.faults import FaultSignal, bias, gain, make_fault, ramp, stuck_at  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -581,3 +581,48 @@ def test_tasks_are_the_fewest_of_near_equal_size(faults, seeds, batch, sizes):
     assert [len(t[2]) for t in tasks] == sizes * 2
     assert [(cfg, e, *r) for cfg, e, runs in tasks for r in runs] == c.runs()
     assert c.task_memory() == max(sizes) * c.n_steps * cp.TASK_BYTES_PER_STEP
+
+
+def test_mixed_fault_batch_on_the_three_tank_loop():
+    """A plant from the literature (the Amira DTS200 three-tank, two PI loops, four
+    sensors): bias, stuck-at and gain faults on sensor 0 in one batch (the bias through
+    ``fault``, the others through the mixed injector) give each run bitwise the signals
+    of a batch of its kind alone, and the faults act (the stuck and gain runs differ from
+    the fault-free level)."""
+    import sftc
+    from sftc.plants.three_tank import three_tank_model
+    from sftc.simulate import LinearPlant, simulate_closed_loop
+
+    sys_, _ = three_tank_model()
+    Fs = np.eye(4)[:, [0]]
+    obs = sftc.design_uio(sys_, Fs=Fs, region=sftc.Disk(0.5, 0.45))
+    T = 1500
+    t = np.arange(T) * 1.0
+    kinds = [bias(t, t_on=500.0, magnitude=1.5e-3), bias(t, t_on=700.0, magnitude=-1e-3),
+             stuck_at(t, t_on=600.0), stuck_at(t, t_on=800.0, value=0.01),
+             gain(t, t_on=500.0, factor=1.3), gain(t, t_on=900.0, factor=0.8)]
+    noise = 1e-3 * np.random.default_rng(5).standard_normal((6, 4, T))
+    pi = [dict(Kp=2e-3, Ki=2e-3 / 60.0, Kd=0.0)] * 2
+    kw = dict(timepts=t, reference=np.vstack([0.05 * (t >= 100), 0.0 * t]), Fs=Fs,
+              threshold=0.002, feedback=[0, 3], control_inputs=[0, 1], backend="numpy")
+
+    def run(rows):
+        fs = [kinds[i] for i in rows]
+        add = np.stack([f.values if f.mode == "additive" else 0.0 * f.values
+                        for f in fs])[:, None, :]
+        inj = cp.SensorFaultInjector([f if f.mode != "additive" else
+                                      FaultSignal(0.0 * f.values, [], "zero") for f in fs], Fs)
+        return simulate_closed_loop(LinearPlant(sys_), obs, pi, fault=add,
+                                    sensor_fault=inj, noise=noise[rows], **kw)
+
+    mixed = run(list(range(6)))
+    alone = {0: run([0, 1]), 2: run([2, 3]), 4: run([4, 5])}
+    for i in range(6):
+        ref, j = alone[i - i % 2], i % 2
+        for name in ("states", "measured", "shat", "alarm", "control", "fault"):
+            np.testing.assert_array_equal(getattr(mixed, name)[i], getattr(ref, name)[j],
+                                          err_msg=f"run {i}: {name}")
+    np.testing.assert_array_equal(mixed.fault[0, 0], kinds[0].values)
+    # the stuck and gain runs' equivalent faults are nonzero after their onsets
+    for i, onset in ((2, 600), (3, 800), (4, 500), (5, 900)):
+        assert not np.any(mixed.fault[i, 0, :onset]) and np.any(mixed.fault[i, 0, onset:])

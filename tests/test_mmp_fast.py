@@ -259,15 +259,22 @@ def test_bad_backend(backend):
         MMPDiscrete(backend=backend)
 
 
+def _dual_plant(monkeypatch, numba):
+    """The two-sensor MMP plant, on the compiled stepper or (``numba=False``) numpy's."""
+    from sftc.casestudy import MMPPlant
+
+    if not numba:
+        monkeypatch.setattr(_kernels, "_NUMBA", False)
+    return MMPPlant(nsensors=2)
+
+
 @pytest.mark.parametrize("numba", [True, False])
 def test_plant_step_equals_mmp_step_and_checks(monkeypatch, numba):
     # MMPPlant.step skips mmp_step's conversions for float arrays of the right shapes
     # (the closed loop's): the same numbers, and the same checks of anything else
-    from sftc.casestudy import DISTURBANCE_FORCE, MMPPlant
+    from sftc.casestudy import DISTURBANCE_FORCE
 
-    if not numba:
-        monkeypatch.setattr(_kernels, "_NUMBA", False)
-    plant = MMPPlant(nsensors=2)
+    plant = _dual_plant(monkeypatch, numba)
     rng = np.random.default_rng(3)
     x = plant.initial_state() + rng.normal(size=(5, 4)) * [1e-4, 1e-3, 1e4, 1e4]
     u, d = rng.normal(size=5), rng.normal(size=5) * 0.01
@@ -296,11 +303,9 @@ def test_step_and_jacobian_fast_path_and_checks(monkeypatch, numba):
     # float arrays of the right shapes go to the stepper without the conversions (the
     # compiled stepper checks finiteness as it reads them): the same states, Jacobians
     # and halvings as through the checks (lists), and bad input the same errors
-    from sftc.casestudy import DISTURBANCE_FORCE, MMPPlant
+    from sftc.casestudy import DISTURBANCE_FORCE
 
-    if not numba:
-        monkeypatch.setattr(_kernels, "_NUMBA", False)
-    plant = MMPPlant(nsensors=2)
+    plant = _dual_plant(monkeypatch, numba)
     rng = np.random.default_rng(11)
     x = _random_states(rng, 60)
     w, d = rng.uniform(-400.0, 400.0, 60), rng.uniform(-1.5e4, 1.5e4, 60)
