@@ -75,7 +75,7 @@ def kernels(request, monkeypatch):
     from sftc.baselines import _batched_kernels
 
     if request.param == "numpy":
-        monkeypatch.setattr(_batched_kernels, "get", lambda name: None)
+        monkeypatch.setattr(_batched_kernels, "get", lambda name, *a, **k: None)
     elif _batched_kernels.get("ekf_update") is None:
         pytest.skip("numba is not installed")
     return request.param
@@ -269,3 +269,51 @@ def test_ukf_refuses_a_covariance_that_is_not_positive_definite(kernels):
     st = ukf.batch_start(2, np.zeros((2, 4)), None)
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         ukf.batch_advance(st, None, None, np.zeros((2, 1)))
+
+
+@pytest.mark.parametrize("n, p", [(5, 2), (3, 1), (8, 3)])
+def test_specialized_kernels_give_bitwise_the_generic_kernels_numbers(n, p):
+    # a batch of SPECIALIZE_ROWS runs or more gets the kernels compiled for its
+    # dimensions: the same operations in the same order, so the same bits (a reordered
+    # sum or a wrong constant dimension would change them on these random data)
+    from sftc.baselines import _batched_kernels as bk
+
+    if bk.get("ekf_update") is None:
+        pytest.skip("numba is not installed")
+    N, K = bk.SPECIALIZE_ROWS, 2 * n + 1
+    rng = np.random.default_rng(n * 10 + p)
+    G = rng.normal(size=(N, n, n)) * np.logspace(-3, 2, n)
+    P0 = G @ np.swapaxes(G, 1, 2) + np.eye(n)
+    x0, z = rng.normal(size=(N, n)) * 100, rng.normal(size=(N, p))
+    H, F = rng.normal(size=(p, n)), rng.normal(size=(N, n, n))
+    G = rng.normal(size=(p, p))
+    R, Q = G @ G.T + np.eye(p), np.eye(n) * 0.3
+    Wm, Wc = rng.uniform(0.01, 0.2, K), rng.uniform(0.01, 0.2, K)
+    rows = np.arange(N)
+    sf = rng.normal(size=(N, K, n))
+
+    def run(**dims):
+        if dims:
+            assert bk.get("ukf_update", N, **dims) is not bk.get("ukf_update")
+
+        def get(name, *keep):
+            return bk.get(name, N, **{d: dims[d] for d in keep if d in dims})
+        out = {}
+        x, P, o = x0.copy(), P0.copy(), np.empty((N, n))
+        get("ekf_update", "n", "p")(x, P, H, R, z, rows, o)
+        get("ekf_predict", "n")(x, P, x0 * 0.5, F, Q, rows)
+        out["ekf"] = (x, P, o)
+        x, P, sig = x0.copy(), P0.copy(), np.empty((N, K, n))
+        assert get("ukf_sigmas", "n")(x, P, rows, 1.7, sig)
+        sig2 = np.empty_like(sig)
+        assert get("ukf_prior", "n", "K")(sf, Wm, Wc, Q, 1.7, rows, x, P, sig2)
+        x2, P2 = x.copy(), P.copy()
+        get("ukf_update", "n", "p", "K")(x2, P2, sig2, H, Wm, Wc, R, z, rows, o)
+        out["ukf"] = (sig, x, P, sig2, x2, P2, o)
+        return out
+
+    generic, special = run(), run(n=n, p=p, K=K)
+    for name in generic:
+        for a, b in zip(generic[name], special[name]):
+            assert np.all(np.isfinite(a))
+            assert np.array_equal(a, b), name

@@ -178,7 +178,8 @@ def _points(x, P, i, c, sig, r, L):
 
 def _ukf_sigmas(x, P, rows, c, sig):
     """sig[r] = sigma points of run rows[r]; False if some c P is not positive definite."""
-    L = np.empty((x.shape[1], x.shape[1]))
+    n = x.shape[1]
+    L = np.empty((n, n))
     for r in range(rows.shape[0]):
         if not _points(x, P, rows[r], c, sig, r, L):
             return False
@@ -188,25 +189,34 @@ def _ukf_sigmas(x, P, rows, c, sig):
 def _ukf_prior(sf, Wm, Wc, Q, c, rows, x, P, sigmas):
     """batched.ukf_predict in place: x[i], P[i] = the unscented transform of sf[r] plus
     Q, sigmas[i] = their sigma points (i = rows[r]); False if not positive definite."""
-    K, n = sf.shape[1], sf.shape[2]
+    K = sf.shape[1]
+    n = sf.shape[2]
     L = np.empty((n, n))
     y = np.empty((K, n))
     for r in range(rows.shape[0]):
         i = rows[r]
+        # the sums over the points k run in the order k = 0..K-1 from 0.0, each in its
+        # own accumulator: the loops over k outermost (independent additions, not one
+        # chain of K per entry) round exactly as one sum per entry would
         for a in range(n):
-            acc = 0.0
-            for k in range(K):
-                acc += Wm[k] * sf[r, k, a]
-            x[i, a] = acc
+            x[i, a] = 0.0
+        for k in range(K):
+            for a in range(n):
+                x[i, a] += Wm[k] * sf[r, k, a]
         for k in range(K):
             for a in range(n):
                 y[k, a] = sf[r, k, a] - x[i, a]
         for a in range(n):
             for b in range(n):
-                acc = 0.0
-                for k in range(K):
-                    acc += (y[k, a] * Wc[k]) * y[k, b]
-                P[i, a, b] = acc + Q[a, b]
+                P[i, a, b] = 0.0
+        for k in range(K):
+            for a in range(n):
+                w = y[k, a] * Wc[k]
+                for b in range(n):
+                    P[i, a, b] += w * y[k, b]
+        for a in range(n):
+            for b in range(n):
+                P[i, a, b] += Q[a, b]
         if not _points(x, P, i, c, sigmas, i, L):
             return False
     return True
@@ -215,7 +225,8 @@ def _ukf_prior(sf, Wm, Wc, Q, c, rows, x, P, sigmas):
 def _ukf_update(x, P, sigmas, H, Wm, Wc, R, z, rows, out):
     """batched.ukf_update with the linear measurement H (sigmas_h = sigmas H^T) in
     place, then P = (P + P^T) / 2 (FaultUKF's symmetrisation); out[i] = x[i]."""
-    K, n = sigmas.shape[1], sigmas.shape[2]
+    K = sigmas.shape[1]
+    n = sigmas.shape[2]
     p = H.shape[0]
     zs = np.empty((K, p))
     dz = np.empty((K, p))
@@ -291,18 +302,61 @@ def _ukf_update(x, P, sigmas, H, Wm, Wc, R, z, rows, out):
 _HELPERS = (_invert, _points)
 _PY = {f.__name__[1:]: f for f in (_ekf_update, _ekf_predict, _ukf_sigmas, _ukf_prior,
                                    _ukf_update)}
+# the lines that read a dimension from an argument's shape, in the kernels and helpers:
+# constants in a specialized kernel
+_DIM_LINES = {"n": ("    n = x.shape[1]\n", "    n = sf.shape[2]\n", "    n = sigmas.shape[2]\n"),
+              "p": ("    p = H.shape[0]\n", "    p = S.shape[0]\n"),
+              "K": ("    K = sf.shape[1]\n", "    K = sigmas.shape[1]\n")}
+# batches from which a kernel is specialized: below, the generic kernel (a specialized
+# one compiles once per machine and dimensions, about a second, which a few runs do not
+# repay)
+SPECIALIZE_ROWS = 32
 
 
-def get(name):
-    """The compiled kernel ``name``, or None without numba."""
+def get(name, rows=0, **dims):
+    """The compiled kernel ``name``, or None without numba.
+
+    For a batch of ``rows`` >= :data:`SPECIALIZE_ROWS` runs and the dimensions ``dims``
+    (``n`` states, ``p`` outputs, ``K`` sigma points: read from the arrays the kernel is
+    called with, never assumed), the kernel compiled with those dimensions as
+    constants: its loops have constant trip counts, which the compiler unrolls (the UKF
+    update about 2x faster at n = 5, p = 2). The operations and their order are the
+    same, and without fast-math the compiler may not reassociate or contract them: the
+    numbers are bitwise those of the generic kernel (``tests/test_batched_kernels.py``).
+    """
     if not _kernels.numba_available():
         return None
-    if name not in _COMPILED:
-        from .._cache import njit
+    key = (name, *dims.items()) if dims and rows >= SPECIALIZE_ROWS else name
+    fn = _COMPILED.get(key)
+    if fn is None:
+        fn = _COMPILED[key] = _specialized(name, dims) if key is not name else _generic(name)
+    return fn
 
-        if not _COMPILED:  # the kernels call the compiled helpers: bind them first
-            g = globals()
-            for fn in _HELPERS:
-                g[fn.__name__] = njit(fn, fastmath=False)
-        _COMPILED[name] = njit(_PY[name], fastmath=False)
-    return _COMPILED[name]
+
+_BOUND = []
+
+
+def _generic(name):
+    from .._cache import njit
+
+    if not _BOUND:  # the kernels call the compiled helpers: bind them first
+        g = globals()
+        for fn in _HELPERS:
+            g[fn.__name__] = njit(fn, fastmath=False)
+        _BOUND.append(True)
+    return njit(_PY[name], fastmath=False)
+
+
+def _specialized(name, dims):
+    """The kernel and its helpers from generated source with ``dims`` as constants."""
+    import inspect
+
+    sources = []
+    for fn in (*_HELPERS, _PY[name]):
+        src = inspect.getsource(fn)
+        for dim, value in dims.items():
+            for line in _DIM_LINES[dim]:
+                src = src.replace(line, line.split("=")[0] + f"= {int(value)}\n")
+        sources.append(src)
+    fn = _kernels.compiled_source(sources, f"sftc_{name}")
+    return _generic(name) if fn is None else fn

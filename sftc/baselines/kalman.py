@@ -623,9 +623,9 @@ class FaultEKF(_AugmentedKalman):
 
     # batched engine: filterpy's update / predict for N runs (sftc.baselines.batched)
     def _batch_update(self, st, rows, y, out):
-        kernel = _batched_kernels.get("ekf_update")
+        kernel = _batched_kernels.get("ekf_update", len(y), n=st.x.shape[1], p=y.shape[1])
         if kernel is not None:  # compiled: in place, run by run
-            kernel(st.x, st.P, self.Cbar, self.R, y, batched.row_index(rows, st.x.shape[0]), out)
+            kernel(st.x, st.P, self.Cbar, self.R, y, batched.row_index(rows, len(st.x)), out)
             return
         st.x[rows], st.P[rows] = batched.ekf_update(st.x[rows], st.P[rows], self.Cbar,
                                                     self.R, y)
@@ -633,7 +633,7 @@ class FaultEKF(_AugmentedKalman):
 
     def _batch_predict(self, st, rows, u):
         xp, J = self._batch_transition_and_jacobian(st.x[rows], u)
-        kernel = _batched_kernels.get("ekf_predict")
+        kernel = _batched_kernels.get("ekf_predict", len(u), n=st.x.shape[1])
         if kernel is not None:
             kernel(st.x, st.P, np.ascontiguousarray(xp),
                    np.ascontiguousarray(J if J.ndim == 3 else J[None]), self.Q,
@@ -746,7 +746,8 @@ class FaultUKF(_AugmentedKalman):
         return batched.sigma_points(x, P, self.alpha, self.kappa)
 
     def _batch_update(self, st, rows, y, out):
-        kernel = _batched_kernels.get("ukf_update")
+        _, K, n = st.sigmas.shape  # the kernel's dimensions: specialized for large N
+        kernel = _batched_kernels.get("ukf_update", len(y), n=n, p=y.shape[1], K=K)
         if kernel is not None:  # compiled: in place, run by run
             kernel(st.x, st.P, st.sigmas, self.Cbar, self._Wm, self._Wc, self.R, y,
                    batched.row_index(rows, st.x.shape[0]), out)
@@ -758,18 +759,17 @@ class FaultUKF(_AugmentedKalman):
         out[rows] = x
 
     def _batch_predict(self, st, rows, u):
-        sigmas = _batched_kernels.get("ukf_sigmas")
+        N, K, nb = st.sigmas.shape
+        sigmas = _batched_kernels.get("ukf_sigmas", len(u), n=nb)
         if sigmas is not None:  # compiled: the points, then the prior in place
-            idx = batched.row_index(rows, st.x.shape[0])
-            nb = st.x.shape[1]
-            lambda_ = self.alpha ** 2 * (nb + self.kappa) - nb  # as batched.sigma_points
-            c = lambda_ + nb
-            sig = np.empty((idx.size, 2 * nb + 1, nb))
+            idx = batched.row_index(rows, N)
+            c = (self.alpha ** 2 * (nb + self.kappa) - nb) + nb  # lambda + n, as sigma_points
+            sig = np.empty((idx.size, K, nb))
             if not sigmas(st.x, st.P, idx, c, sig):
                 raise np.linalg.LinAlgError("Matrix is not positive definite")
             sf = np.ascontiguousarray(self._sigma_transition(sig, u))
-            if not _batched_kernels.get("ukf_prior")(sf, self._Wm, self._Wc, self.Q, c,
-                                                      idx, st.x, st.P, st.sigmas):
+            if not _batched_kernels.get("ukf_prior", len(u), n=nb, K=K)(
+                    sf, self._Wm, self._Wc, self.Q, c, idx, st.x, st.P, st.sigmas):
                 raise np.linalg.LinAlgError("Matrix is not positive definite")
             return
         sig = batched.sigma_points(st.x[rows], st.P[rows], self.alpha, self.kappa)
