@@ -21,7 +21,8 @@ Which file backs which block:
   (``benchmarks/triplex_campaign.py``);
 - ``performance``: ``speed.json`` (every run of ``benchmarks/speed.py``: ranges are
   min-max over its runs), ``design.json`` (``benchmarks/design.py``), ``campaign_cost.json``,
-  ``backends.json`` and ``design_random.json`` (``benchmarks/design.py --random 300``).
+  ``backends.json``, ``design_random.json`` (``benchmarks/design.py --random 300``) and
+  ``estimator_ratios.json`` (every repeat of ``benchmarks/estimator_ratios.py``).
 
 A few numbers in the templates are not measurements but properties of the models or of
 the paper, which no benchmark run changes: the dual-sensor position mode at 1 - 2e-7, the
@@ -368,6 +369,34 @@ def campaign_cost_block(res):
         "(`docs/results/benchmark_default.json`).\n")
 
 
+def estimator_ratio_lines(doc):
+    """The per-estimator ``sftc benchmark`` ratios of ``estimator_ratios.json``."""
+    runs = doc["runs"]
+    n = len(runs)
+    runs_txt = {1: "one repeat", 2: "two repeats", 3: "three repeats"}.get(n, f"{n} repeats")
+    ests = list(runs[0]["ratio_median"])
+    lines = [
+        "Each estimator in `sftc benchmark` as a user runs it (`python "
+        f"benchmarks/estimator_ratios.py`,\n{date(doc)}): the wall time of `sftc benchmark "
+        f"--runs {doc['seeds']} --estimators X --no-plots` over the same command\nwith "
+        "`none` (the same runs without an estimator), each command a process of its own. "
+        f"After a\nwarm-up, {doc['rounds']} rounds of the six commands in a shuffled "
+        f"order; {runs_txt}, every one in\n`benchmarks/results/estimator_ratios.json`. "
+        "The median of the rounds' ratios, and the best of\nthem (the estimator's fastest "
+        "round over `none`'s fastest: other load only adds time). The ratio of CPU times (user "
+        "+ system)\nequals the wall's for a command on one thread; `ukf-nl` steps its "
+        "filter model (the runs x 9\nsigma points) on the MMP stepper's two threads and "
+        "pays more CPU than wall:", "",
+        f"| estimator | median ratio ({runs_txt}) | best-of ratio | CPU-time median ratio | "
+        "goal (wall) |", "|---|---|---|---|---|"]
+    for e in ests:
+        lines.append(f"| {e} | {span([r['ratio_median'][e] for r in runs], '.2f')} | "
+                     f"{span([r['ratio_best'][e] for r in runs], '.2f')} | "
+                     f"{span([r['cpu_ratio_median'][e] for r in runs], '.2f')} | "
+                     f"<= {doc['goals'][e]} |")
+    return lines
+
+
 def performance_block(res):
     speed, design, cost = res["speed"], res["design"], res["campaign_cost"]
     backends, rand = res["backends"], res["design_random"]
@@ -440,6 +469,7 @@ def performance_block(res):
         f"Recording every signal of {speed['runs'][0]['campaign_runs']} runs costs "
         f"{sp('campaign_ns_per_run_step_all_signals', '.0f')} ns per run-step (`record=` "
         "keeps only what is\nneeded)."]
+    lines += ["", *estimator_ratio_lines(res["estimator_ratios"])]
     w, nr = cost["wall_s"], cost["n_runs"]
     single = [e for e in ("uio", "ekf", "ukf", "ekf-nl", "ukf-nl") if e in w]
     us = cost["us_per_run_step"]["dual-sensor"]
@@ -570,7 +600,7 @@ BLOCKS = {
                                   "triplex_summary")),
     "campaign-cost": (campaign_cost_block, ("benchmark_default",)),
     "performance": (performance_block, ("speed", "design", "campaign_cost", "backends",
-                                        "design_random")),
+                                        "design_random", "estimator_ratios")),
     "isolation-comparison": (isolation_comparison_block, ("isolation_comparison",)),
 }
 

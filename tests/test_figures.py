@@ -81,3 +81,22 @@ def test_backends_page_is_generated_from_its_results():
     backends = pytest.importorskip("backends")
     rows = json.loads((ROOT / "benchmarks" / "results" / "backends.json").read_text())["rows"]
     assert (ROOT / "docs" / "results" / "backends.md").read_text() == backends.markdown(rows)
+
+
+def test_estimator_ratios_statistics(monkeypatch):
+    # scripted wall times instead of the commands: per round each estimator's ratio to
+    # the none of its own round; best-of is the fastest estimator round over the fastest
+    # none round (not the smallest per-round ratio); the warm-up is not counted
+    import numpy as np
+
+    er = pytest.importorskip("estimator_ratios")
+    walls = {"none": iter([99.0, 10.0, 8.0, 12.0]), "uio": iter([99.0, 11.0, 9.6, 12.6])}
+    monkeypatch.setattr(er, "timed", lambda cmd: (next(walls[cmd[cmd.index("--estimators")
+                                                                     + 1]]), 1.0))
+    run = er.measure(["uio"], 20, 3, np.random.default_rng(0), "/nonexistent")
+    assert run["wall_s"]["none"] == [10.0, 8.0, 12.0]
+    assert run["ratio_rounds"]["uio"] == pytest.approx([1.1, 1.2, 1.05])
+    assert run["ratio_median"]["uio"] == pytest.approx(1.1)
+    assert run["ratio_best"]["uio"] == pytest.approx(9.6 / 8.0)
+    assert er.command("ukf", 20, "D")[3:] == ["benchmark", "--runs", "20", "--estimators",
+                                               "ukf", "--no-plots", "--out", "D"]

@@ -11,7 +11,8 @@ matrix to rounding); the sigma points' factor is the Cholesky-Banachiewicz recur
 the lower triangle (LAPACK's ``potrf``, the same factor to rounding). Used by
 :class:`sftc.baselines.FaultEKF` and :class:`~sftc.baselines.FaultUKF` when numba is
 installed; the numpy functions are the reference (the tests run both against
-filterpy's objects).
+filterpy's objects). A campaign's batches (:data:`SPECIALIZE_ROWS` runs or more) get the
+kernels compiled for their dimensions (:func:`get`), which give the same bits.
 """
 
 import math
@@ -322,7 +323,7 @@ def get(name, rows=0, **dims):
     constants: its loops have constant trip counts, which the compiler unrolls (the UKF
     update about 2x faster at n = 5, p = 2). The operations and their order are the
     same, and without fast-math the compiler may not reassociate or contract them: the
-    numbers are bitwise those of the generic kernel (``tests/test_batched_kernels.py``).
+    numbers are bitwise those of the generic kernel (``tests/test_batched_kalman.py``).
     """
     if not _kernels.numba_available():
         return None
