@@ -317,3 +317,23 @@ def test_specialized_kernels_give_bitwise_the_generic_kernels_numbers(n, p):
         for a, b in zip(generic[name], special[name]):
             assert np.all(np.isfinite(a))
             assert np.array_equal(a, b), name
+
+
+def test_specialized_kernel_falls_back_to_the_generic_one_without_a_writable_dir(
+        monkeypatch, tmp_path):
+    # the generated source cannot be written (a directory below a regular file): the
+    # generic kernel serves the large batch, with its numbers
+    from sftc import _cache
+    from sftc.baselines import _batched_kernels as bk
+
+    if bk.get("ekf_update") is None:
+        pytest.skip("numba is not installed")
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setattr(_cache, "kernel_source_dir", lambda: str(blocker / "kernels"))
+    key = ("ekf_update", ("n", 7), ("p", 2))
+    monkeypatch.delitem(bk._COMPILED, key, raising=False)
+    try:
+        assert bk.get("ekf_update", bk.SPECIALIZE_ROWS, n=7, p=2) is bk.get("ekf_update")
+    finally:
+        bk._COMPILED.pop(key, None)  # not kept for the tests that follow

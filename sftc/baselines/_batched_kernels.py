@@ -360,4 +360,4 @@ def _specialized(name, dims):
                 src = src.replace(line, line.split("=")[0] + f"= {int(value)}\n")
         sources.append(src)
     fn = _kernels.compiled_source(sources, f"sftc_{name}")
-    return _generic(name) if fn is None else fn
+    return get(name) if fn is None else fn  # no writable directory: the generic kernel
