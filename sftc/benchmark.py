@@ -15,7 +15,9 @@ The default campaign is the one of ``docs/results/benchmark.md``: both configura
 ``ukf-nl``, ``none``), the seven faults of the library,
 100 seeds, 4-s scenarios with the paper's disturbance and 2 um measurement noise.
 Execution: in-process by default, ``--workers N`` processes, or ``--dask ADDRESS``
-(``--dask local`` starts a ``distributed.LocalCluster``); the numbers are the same.
+(``--dask local`` starts a ``distributed.LocalCluster``); the numbers are the same. The
+worker processes of ``--workers`` and ``--dask local`` run numba's kernels on one thread
+each (the workers share the cores already).
 
 Durable campaigns: ``--campaign FILE.toml`` reads the campaign from a file
 (:func:`sftc.campaign.load_campaign`; it replaces ``--runs``, ``--faults``, ``--estimators``,
@@ -220,6 +222,23 @@ def cost_table(campaign, steps=2000, batch=COST_BATCH):
     return "\n".join(md), data
 
 
+def _one_numba_thread():
+    """Run numba's parallel kernels on one thread in this process (when numba is there;
+    internal).
+
+    The initializer of the worker processes of ``sftc benchmark --workers N`` and of
+    ``--dask local``: the workers already share the cores, and a parallel kernel in each
+    (the MMP stepper's, from :data:`sftc.plants.mmp._kernels.PARALLEL_MIN_RUNS` rows: the
+    ``ukf-nl`` filter model's sigma points) would put more threads than cores on them,
+    whose barrier waits make it slower than the serial kernel.
+    """
+    try:
+        import numba
+    except ImportError:
+        return
+    numba.set_num_threads(1)
+
+
 def _executor(args):
     """(executor, closer) for the parsed arguments (internal)."""
     if args.dask:
@@ -235,6 +254,7 @@ def _executor(args):
                                    threads_per_worker=1, processes=True,
                                    dashboard_address=None)
             client = Client(cluster)
+            client.run(_one_numba_thread)
         else:
             cluster, client = None, Client(args.dask)
 
@@ -246,7 +266,7 @@ def _executor(args):
     if args.workers > 1:
         from concurrent.futures import ProcessPoolExecutor
 
-        ex = ProcessPoolExecutor(max_workers=args.workers)
+        ex = ProcessPoolExecutor(max_workers=args.workers, initializer=_one_numba_thread)
         return ex, ex.shutdown
     return None, lambda: None
 

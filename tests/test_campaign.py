@@ -626,3 +626,20 @@ def test_mixed_fault_batch_on_the_three_tank_loop():
     # the stuck and gain runs' equivalent faults are nonzero after their onsets
     for i, onset in ((2, 600), (3, 800), (4, 500), (5, 900)):
         assert not np.any(mixed.fault[i, 0, :onset]) and np.any(mixed.fault[i, 0, onset:])
+
+
+def test_benchmark_worker_processes_run_numba_kernels_on_one_thread():
+    # --workers N: the workers share the cores; a parallel kernel in each (the MMP
+    # stepper's, ukf-nl's sigma points) would oversubscribe them
+    numba = pytest.importorskip("numba")
+    from sftc.benchmark import _executor
+    from sftc.cli import build_parser
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("numba has one thread here: nothing to take away")
+    ex, close = _executor(build_parser().parse_args(["benchmark", "--workers", "2"]))
+    try:
+        assert [ex.submit(numba.get_num_threads).result() for _ in range(2)] == [1, 1]
+    finally:
+        close()
+    assert numba.get_num_threads() >= 2  # this process keeps its threads
