@@ -327,10 +327,11 @@ def get(name, rows=0, **dims):
     """
     if not _kernels.numba_available():
         return None
-    key = (name, *dims.items()) if dims and rows >= SPECIALIZE_ROWS else name
+    special = bool(dims) and rows >= SPECIALIZE_ROWS
+    key = (name, *dims.items()) if special else name
     fn = _COMPILED.get(key)
     if fn is None:
-        fn = _COMPILED[key] = _specialized(name, dims) if key is not name else _generic(name)
+        fn = _COMPILED[key] = _specialized(name, dims) if special else _generic(name)
     return fn
 
 

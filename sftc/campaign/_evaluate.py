@@ -181,25 +181,21 @@ def _simulate(campaign, cfg, estimator, t, ref, faults, dist, noise, deadline=No
     common = dict(timepts=t, reference=ref, Fs=Fs, disturbance=dist, feedback=feedback,
                   threshold=campaign.threshold if threshold is None else threshold,
                   initial_state=cfg.plant.initial, record=record)
-    if all(f.mode == "additive" for f in faults):
-        S = np.stack([np.repeat(f.values[None, :], q, axis=0) for f in faults])
+    additive = [f.mode == "additive" for f in faults]
+    # additive faults through ``fault`` (zero on the other runs)
+    S = None if not any(additive) else np.stack([np.repeat(
+        (f.values if a else np.zeros_like(f.values))[None, :], q, axis=0)
+        for f, a in zip(faults, additive)])
+    if all(additive):
         with np.errstate(invalid="ignore"):
             sig = simulate_closed_loop(guard, timed, _gains(), fault=S, noise=noise, **common)
         return sig, S, timed, guard.errors
     # faults that depend on the true measurement (stuck-at, gain): the simulator's
-    # sensor_fault hook, which records the equivalent additive fault in sig.fault
-    if not any(f.mode == "additive" for f in faults):
-        inj = SensorFaultInjector(faults, Fs)
-        with np.errstate(invalid="ignore"):
-            sig = simulate_closed_loop(guard, timed, _gains(), noise=noise,
-                                       sensor_fault=inj, **common)
-        return sig, sig.fault, timed, guard.errors
-    # both kinds in one batch (a task spans faults): the additive runs through ``fault``,
-    # as in a batch of their own, the others through the hook, which passes the
-    # additive runs on (their fault zero there); the simulator adds the two
-    S = np.stack([np.repeat((f.values if f.mode == "additive" else
-                             np.zeros_like(f.values))[None, :], q, axis=0) for f in faults])
-    inj = SensorFaultInjector([_zero(f) if f.mode == "additive" else f for f in faults], Fs)
+    # sensor_fault hook, which records the equivalent additive fault in sig.fault. With
+    # both kinds in one batch (a task spans faults) the hook passes the additive runs on
+    # (their fault zero there) and the simulator adds the two: the additive runs are
+    # computed as in a batch of their own
+    inj = SensorFaultInjector([_zero(f) if a else f for f, a in zip(faults, additive)], Fs)
     with np.errstate(invalid="ignore"):
         sig = simulate_closed_loop(guard, timed, _gains(), fault=S, noise=noise,
                                    sensor_fault=inj, **common)

@@ -343,8 +343,15 @@ class Campaign:
 
     def _task_runs(self):
         """Runs of the largest task (internal; as :meth:`tasks` cuts them)."""
-        n = len(self.faults) * len(self.seeds)
-        return -(-n // -(-n // self.batch_size))
+        cuts = self._cuts(len(self.faults) * len(self.seeds))
+        return max(b - a for a, b in zip(cuts, cuts[1:]))
+
+    def _cuts(self, n):
+        """Where :meth:`tasks` cuts ``n`` runs: the fewest pieces of at most
+        ``batch_size``, of sizes within one of each other (internal)."""
+        k = -(-n // self.batch_size)
+        size, extra = divmod(n, k)
+        return [i * size + min(i, extra) for i in range(k + 1)]
 
     def _check_grid(self):
         """dt against the configurations; samples and memory against the limits."""
@@ -507,9 +514,7 @@ class Campaign:
         ([3, 3], ('bias', 2))
         """
         pairs = [(f.name, s) for f in self.faults for s in self.seeds]
-        k = -(-len(pairs) // self.batch_size)
-        size, extra = divmod(len(pairs), k)
-        cuts = [i * size + min(i, extra) for i in range(k + 1)]
+        cuts = self._cuts(len(pairs))
         return [(c, e, tuple(pairs[a:b])) for c in self.configs for e in self.estimators
                 for a, b in zip(cuts, cuts[1:])]
 
